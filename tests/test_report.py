@@ -13,7 +13,7 @@ from shotkit import REPO
 
 from qcusd.cli import main
 from qcusd.imageio import read_image
-from qcusd.report import changed_region, object_monotonicity, outside_proportionality
+from qcusd.report import changed_region, object_monotonicity, outside_proportionality, plate_shadow_ratios, shadow_ratios
 
 CAUSTICS = os.path.join(REPO, "shots", "caustics", "shot.usda")
 
@@ -56,7 +56,9 @@ def test_report_on_the_caustics_shot(tmp_path, capsys):
     r = json.loads(capsys.readouterr().out)
     p = r["proportionality_outside"]
     assert p["R"] == p["G"] == p["B"] == 1.0 and p["max_abs_difference"] == 0.0
-    assert r["shadow_ratios"] and r["shadow_ratio_difference"]["max"] < 0.05
+    # measured against the caustic-free plate's real shadow (the caustic brightens the plate's)
+    assert r["shadow_ratios"] and all(row["reference"] == "plate shadows" for row in r["shadow_ratios"])
+    assert r["shadow_ratio_difference"]["max"] < 0.05
     assert r["object_monotonicity"]["joint"] == 1.0
     sheet = read_image(out, channels=3)
     assert sheet.shape[0] > 100 and sheet.shape[1] >= 4 * 160
@@ -93,3 +95,100 @@ def test_bad_input(tmp_path, capsys, argv, msg):
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err.startswith("qcusd: error:") and msg in err
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def _two_light_ground(ratio_real, ratio_new, *, h=40, w=60, noise=0.0, seed=0):
+    """A uniform ground (albedo colour F(11) = lit) with a real shadow of light 0 in the plate
+    (ratio ``ratio_real``) and a new shadow of light 0 in the composite (ratio ``ratio_new``)."""
+    from qcusd.values import LightSpec, ShadowModelSpec
+
+    rng = np.random.default_rng(seed)
+    lit = np.array([0.7, 0.6, 0.5])
+    plate = np.broadcast_to(lit, (h, w, 3)).copy()
+    mask = np.ones((h, w), np.float32)
+    mask[5:20, 5:25] = 0.0  # the plate's own shadow of light 0
+    plate[mask == 0] = lit * np.asarray(ratio_real)
+    plate *= 1 + noise * rng.standard_normal(plate.shape)
+    shadow = np.ones((1, h, w), np.float32)
+    shadow[0, 25:38, 30:55] = 0.0  # the new shadow, on pixels the plate shows lit
+    comp = plate.copy()
+    comp[shadow[0] == 0] *= np.asarray(ratio_new)
+    ao = np.ones((h, w), np.float32)
+    alpha = np.zeros((h, w), np.float32)
+    light = LightSpec("/L0", "distant", index=0, direction=np.array([0, 1.0, 0]), shadow_mask=mask)
+    # the sampled colours are deliberately off (ratio 0.5) so that a test can tell them from the plate's
+    sm = ShadowModelSpec("/Ground", [0], np.array([lit * 0.5, lit]))
+    return comp, plate, shadow, ao, alpha, [light], [sm]
+
+
+def test_shadow_ratios_are_measured_against_the_plates_real_shadows():
+    real = (0.30, 0.35, 0.45)
+    comp, plate, shadow, ao, alpha, lights, sms = _two_light_ground(real, real, noise=0.01)
+    rows = shadow_ratios(comp, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
+    (row,) = rows
+    assert row["reference"] == "plate shadows" and row["combination"] == "0"
+    assert np.allclose(row["plate_ratio"], real, atol=0.01)
+    assert np.allclose(row["ratio"], real, atol=1e-6) and row["max_difference"] < 0.01
+    assert np.allclose(row["model_ratio"], 0.5) and abs(row["model_vs_plate"] - 0.2) < 0.01
+    # a new shadow too blue by 0.1 in B is reported as 0.1 off
+    comp2, *_ = _two_light_ground(real, (0.30, 0.35, 0.55))
+    (row2,) = shadow_ratios(comp2, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
+    assert abs(row2["max_difference"] - 0.1) < 0.01 and abs(row2["mean_difference"] - 0.1 / 3) < 0.01
+
+
+def test_shadow_ratios_fall_back_to_the_sampled_colours_without_a_real_shadow():
+    comp, plate, shadow, ao, alpha, lights, sms = _two_light_ground((0.3, 0.3, 0.3), (0.5, 0.5, 0.5))
+    lights[0].shadow_mask = None  # the plate shows no shadow of that light
+    plate = np.broadcast_to(plate[0, 0], plate.shape).copy()
+    comp = plate.copy()
+    comp[shadow[0] == 0] *= 0.5
+    (row,) = shadow_ratios(comp, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
+    assert row["reference"] == "sampled colours" and row["plate_ratio"] is None
+    assert row["max_difference"] < 1e-6
+
+
+def test_plate_shadow_ratios_leave_out_mask_edges():
+    plate = np.full((30, 30, 3), 0.8)
+    mask = np.ones((30, 30))
+    mask[10:20, 10:20] = 0.0
+    plate[10:20, 10:20] = 0.2
+    plate[10, 10:20] = 0.8  # a mis-registered mask edge: the plate is lit on the mask's first row
+    r = plate_shadow_ratios(plate, np.ones((30, 30), bool), [mask], min_pixels=4, radius=10)
+    ratio, count = r[0]
+    assert np.allclose(ratio, 0.25) and count == 36  # the inner 6x6 after a 2-px erosion
+
+
+@pytest.mark.parametrize("bad", [np.nan])
+def test_plate_shadow_ratios_nan_propagates(bad):
+    plate = np.full((30, 30, 3), 0.8)
+    mask = np.ones((30, 30))
+    mask[10:20, 10:20] = 0.0
+    plate[10:20, 10:20] = bad
+    (ratio, _), = plate_shadow_ratios(plate, np.ones((30, 30), bool), [mask], min_pixels=4, radius=10).values()
+    assert np.all(np.isnan(ratio))
+
+
+def test_object_monotonicity_takes_every_light():
+    rng = np.random.default_rng(1)
+    t = rng.random((2, 20, 20))
+    a = rng.random((20, 20))
+    obj = np.ones((20, 20, 4))
+    obj[..., :3] = (0.05 + 0.2 * t[0] + 0.6 * t[1] + 0.1 * a)[..., None]  # monotone in t0, t1, a
+    m = object_monotonicity(obj, t, a)
+    assert m["joint"] == 1.0 and m["joint_pairs"] > 1000
+    assert object_monotonicity(obj, t[0], a)["joint"] < 0.95  # light 1 alone would look non-monotone
+    obj[..., :3] = (0.9 - 0.6 * t[1] + 0.2 * t[0])[..., None]  # darker where light 1 is brighter
+    assert object_monotonicity(obj, t, a)["joint"] < 0.9
+
+
+def test_plate_shadow_ratios_follow_a_lights_fall_off():
+    """A point light's fall-off across the ground: the shadow at the dim end still measures its
+    own ratio (a global lit median would read it 40 % too dark)."""
+    h, w = 40, 120
+    falloff = np.linspace(1.0, 0.4, w)[None, :, None]
+    plate = np.broadcast_to(np.array([0.8, 0.7, 0.6]) * falloff, (h, w, 3)).copy()
+    mask = np.ones((h, w))
+    mask[10:30, 95:110] = 0.0
+    plate[mask == 0] *= 0.3
+    ratio, _ = plate_shadow_ratios(plate, np.ones((h, w), bool), [mask], radius=12)[0]
+    assert np.allclose(ratio, 0.3, atol=0.01)

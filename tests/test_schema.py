@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings, HealthCheck
 from hypothesis import strategies as st
 
-import qcusd  # registers the schemas before any stage exists
+import qcusd  # noqa: F401  (registers the schemas before any stage exists)
 from qcusd import schema as qc
 from qcusd.exceptions import SchemaError
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdRender, UsdShade, Vt

@@ -52,17 +52,90 @@ def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.nda
     return out
 
 
+def _erode(mask: np.ndarray, r: int) -> np.ndarray:
+    return ~_dilate(~mask, r) if r > 0 else mask
+
+
+def _box_sum(img: np.ndarray, r: int) -> np.ndarray:
+    """Sum over the (2r+1)² window at every pixel, the window clipped at the image border."""
+    h, w = img.shape[:2]
+    c = np.zeros((h + 1, w + 1) + img.shape[2:])
+    c[1:, 1:] = img.cumsum(0).cumsum(1)
+    y0 = np.clip(np.arange(h) - r, 0, h)[:, None]
+    y1 = np.clip(np.arange(h) + r + 1, 0, h)[:, None]
+    x0 = np.clip(np.arange(w) - r, 0, w)[None, :]
+    x1 = np.clip(np.arange(w) + r + 1, 0, w)[None, :]
+    return c[y1, x1] - c[y0, x1] - c[y1, x0] + c[y0, x0]
+
+
+def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=None, threshold: float = 0.02,
+                        erode: int = 2, min_pixels: int = 20, radius: int | None = None) -> dict:
+    """The plate's own shadow colour ratios in one shadow-model region (Ch. 3.1, 12): for each
+    light combination c that the plate's shadow masks o_i show there (bits 1 = lit, light i at
+    bit i), the median over its pixels of plate / (the mean of the fully lit pixels of the region
+    within ``radius`` px), per channel. The local lit reference keeps a light's fall-off and slow
+    shading changes out of the ratio (default radius: a quarter of the plate's smaller side).
+    Pixels within ``erode`` px of a mask edge (penumbrae, JPEG ringing) are left out; a
+    combination with fewer than ``min_pixels`` pixels (with a lit neighbourhood) is absent.
+    ``masks[i]`` None means light i lights the whole plate.
+
+    Returns {combination index: (ratio (3,), pixel count)}. The region is assumed to be one
+    material, as the book's shadow models are.
+    """
+    dec = decode or (lambda v: np.asarray(v, np.float64))
+    n = len(masks)
+    h, w = region.shape
+    r = max(4, min(h, w) // 4) if radius is None else radius
+    states = []
+    for m in masks:
+        if m is None:
+            states.append((np.ones(region.shape, bool), np.zeros(region.shape, bool)))
+        else:
+            m = np.asarray(m)
+            states.append((_erode(m >= 1.0 - threshold, erode), _erode(m <= threshold, erode)))
+    rgb = dec(plate[..., :3])
+    full = (1 << n) - 1
+
+    def select(idx):
+        sel = region.copy()
+        for i in range(n):
+            sel &= states[i][0] if idx >> i & 1 else states[i][1]
+        return sel
+
+    lit = select(full)
+    if not lit.any():
+        return {}
+    weight = _box_sum(lit.astype(np.float64), r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        local_lit = _box_sum(np.where(lit[..., None], rgb, 0.0), r) / weight[..., None]
+    out = {}
+    for idx in range(full):
+        sel = select(idx) & (weight > 0)
+        count = int(sel.sum())
+        if count >= min_pixels:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out[idx] = (np.median(rgb[sel] / local_lit[sel], axis=0), count)
+    return out
+
+
 def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray,
                   lights, shadow_models, region_of, *, decode=None, threshold: float = 0.02,
-                  min_pixels: int = 20, min_ao: float = 0.5) -> list[dict]:
+                  min_pixels: int = 20, min_ao: float = 0.5, shadow_plate: np.ndarray | None = None) -> list[dict]:
     """(b) For every shadow model and every light combination c that the new shadows produce on
     pixels the plate shows fully lit (o = 1, no object, ambient visibility A ≥ ``min_ao``): the
     per-channel ratio composite/plate there with the ambient pyramid factored out
-    ((ratio − C_A/F(1…1)·(1 − A))/A; median over the pixels) against the plate's own ratio
-    colors[c]/colors[all lit]; mean and max absolute difference over the channels.
+    ((ratio − C_A/F(1…1)·(1 − A))/A; median over the pixels), against the plate's own ratio
+    for c measured from its real shadows (``plate_shadow_ratios``: the lights' shadow masks in
+    the model's region). Mean and max absolute difference over the channels are taken against
+    that measurement; where the plate shows no real shadow of combination c, against the
+    sampled colours' ratio colors[c]/colors[all lit] instead (``reference`` says which).
+    Every row also gives ``model_ratio`` (the sampled colours') and, where measured,
+    ``model_vs_plate`` — how well the sampled colours themselves fit the plate's shadows.
 
     ``region_of(k)`` gives model k's pixel region (bool (H, W)); ``decode`` maps encoded
-    values to the compositing space (the sRGB EOTF for linear shots).
+    values to the compositing space (the sRGB EOTF for linear shots); ``shadow_plate`` is the
+    image the real shadows are measured on (the caustic-free plate of Ch. 17, whose shadows are
+    not brightened by the caustic light focused into them), the plate when None.
     """
     dec = decode or (lambda v: np.asarray(v, np.float64))
     by_index = {l.index: l for l in lights if l.kind != "dome" and l.index >= 0}
@@ -72,13 +145,16 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
         n = len(sm.light_indices)
         if n == 0:
             continue
-        region = region_of(k) & free
+        whole = region_of(k)
+        masks = [getattr(by_index.get(li), "shadow_mask", None) for li in sm.light_indices]
+        measured_plate = plate_shadow_ratios(plate if shadow_plate is None else shadow_plate, whole, masks, decode=decode, threshold=threshold,
+                                             min_pixels=min_pixels)
+        region = whole & free
         lit_old = np.ones_like(region)
         v = []
-        for li in sm.light_indices:
-            l = by_index.get(li)
-            if l is not None and l.shadow_mask is not None:
-                lit_old &= l.shadow_mask >= 1.0 - threshold
+        for li, m in zip(sm.light_indices, masks):
+            if m is not None:
+                lit_old &= np.asarray(m) >= 1.0 - threshold
             v.append(shadow[li] if li < shadow.shape[0] else np.ones(region.shape, np.float32))
         region &= lit_old
         colors = dec(np.asarray(sm.colors, np.float64))
@@ -101,38 +177,54 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
                 # that what is left is the new shadow's own colour ratio F(c)/F(1…1)
                 if ambient is not None:
                     r = (r - (ambient / full) * (1.0 - A)) / A
-            measured = np.nanmedian(r, axis=0)
-            expected = colors[idx] / full
-            diff = np.abs(measured - expected)
-            rows.append({"shadow_model": sm.path, "lights": [int(i) for i in sm.light_indices],
-                         "combination": "".join(str(b) for b in combo), "pixels": count,
-                         "ratio": [float(x) for x in measured], "plate_ratio": [float(x) for x in expected],
-                         "mean_difference": float(diff.mean()), "max_difference": float(diff.max())})
+            new = np.nanmedian(r, axis=0)
+            model = colors[idx] / full
+            row = {"shadow_model": sm.path, "lights": [int(i) for i in sm.light_indices],
+                   "combination": "".join(str(b) for b in combo), "pixels": count,
+                   "ratio": [float(x) for x in new], "model_ratio": [float(x) for x in model]}
+            if idx in measured_plate:
+                ref, plate_px = measured_plate[idx]
+                row.update({"reference": "plate shadows", "plate_ratio": [float(x) for x in ref],
+                            "plate_pixels": plate_px,
+                            "model_vs_plate": float(np.max(np.abs(model - ref)))})
+            else:
+                ref = model
+                row.update({"reference": "sampled colours", "plate_ratio": None})
+            diff = np.abs(new - ref)
+            row.update({"mean_difference": float(diff.mean()), "max_difference": float(diff.max())})
+            rows.append(row)
     return rows
 
 
 def object_monotonicity(obj: np.ndarray, t: np.ndarray | None, a: np.ndarray, *, alpha_min: float = 0.999,
                         rng: int = 0) -> dict:
     """(c) The object's shading against its illumination parameters, over its fully covered
-    pixels: the fraction of pixel pairs ordered the same way in luminance as in t, in a, and —
-    the partial order — among pairs with both t and a not smaller, luminance not smaller
-    (1.0 = monotone; the book's models are monotone in each parameter)."""
+    pixels. ``t`` is one light's (H, W) or every light's (L, H, W) diffuse parameter t_i, ``a``
+    the ambient one. Gives the fraction of pixel pairs ordered the same way in luminance as in
+    Σt_i and as in a, and — the partial order the book's models obey (monotone in each
+    parameter, Ch. 9) — among pairs with every t_i and a not smaller, luminance not smaller
+    (``joint``; 1.0 = monotone)."""
     alpha = obj[..., 3]
     sel = alpha >= alpha_min
     out = {"pixels": int(sel.sum())}
     if out["pixels"] < 2:
-        out.update({"vs_t": 1.0, "vs_a": 1.0, "joint": 1.0})
+        out.update({"vs_t": 1.0, "vs_a": 1.0, "joint": 1.0, "joint_pairs": 0})
         return out
     rgb = obj[..., :3][sel] / alpha[sel][:, None]
     lum = rgb @ np.array([0.2126, 0.7152, 0.0722])
     a_s = a[sel].astype(np.float64)
-    t_s = t[sel].astype(np.float64) if t is not None else np.zeros_like(a_s)
-    out["vs_t"] = qualitative_proportionality(t_s, lum, max_pairs=MAX_PAIRS, rng=rng)
+    if t is None:
+        t_s = np.zeros((1, a_s.size))
+    else:
+        t = np.asarray(t)
+        t_s = (t[None] if t.ndim == 2 else t)[:, sel].astype(np.float64)
+    out["vs_t"] = qualitative_proportionality(t_s.sum(0), lum, max_pairs=MAX_PAIRS, rng=rng)
     out["vs_a"] = qualitative_proportionality(a_s, lum, max_pairs=MAX_PAIRS, rng=rng)
     g = np.random.default_rng(rng)
     i = g.integers(0, lum.size, MAX_PAIRS)
     j = g.integers(0, lum.size, MAX_PAIRS)
-    dom = (t_s[j] >= t_s[i]) & (a_s[j] >= a_s[i]) & ((t_s[j] > t_s[i]) | (a_s[j] > a_s[i]))
+    params = np.vstack([t_s, a_s[None]])
+    dom = np.all(params[:, j] >= params[:, i], axis=0) & np.any(params[:, j] > params[:, i], axis=0)
     eps = 1e-6
     out["joint"] = float(np.mean(lum[j][dom] >= lum[i][dom] - eps)) if dom.any() else 1.0
     out["joint_pairs"] = int(dom.sum())

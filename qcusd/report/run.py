@@ -99,9 +99,14 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     regions = []
     for sm in shot.shadow_models:
         regions.append(sm.region > 0.5 if sm.region is not None else np.ones(shape, bool))
+    caustic_free = None
+    if shot.plate.caustic_free_path:
+        from qcusd.imageio import read_image
+
+        caustic_free = read_image(shot.plate.caustic_free_path, channels=3)
     ratios = shadow_ratios(comp, plate, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
-                           lambda k: regions[k], decode=decode)
-    mono = object_monotonicity(obj, objlight[0] if objlight.shape[0] else None, objlight_a)
+                           lambda k: regions[k], decode=decode, shadow_plate=caustic_free)
+    mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a)
 
     tiles = [("plate", plate), ("composite", comp)]
     for i in range(shadow.shape[0]):
@@ -142,10 +147,16 @@ def format_report(r: dict) -> list[str]:
               f"({p['pixels']} px): R {p['R']:.6f} G {p['G']:.6f} B {p['B']:.6f} (must be 1.0); "
               f"max |difference| {p['max_abs_difference']:.3g}")]
     if r["shadow_ratios"]:
-        lines.append("(b) new-shadow colour ratios vs the plate's own (composite/plate where the plate was lit):")
+        lines.append("(b) new-shadow colour ratios (composite/plate where the plate was lit) vs the plate's own "
+                     "shadows (its shadow masks), else vs the sampled colours:")
         for row in r["shadow_ratios"]:
+            if row["plate_ratio"] is not None:
+                ref = (f"plate {_c(row['plate_ratio'])} ({row['plate_pixels']} px; sampled colours "
+                       f"{_c(row['model_ratio'])}, max off {row['model_vs_plate']:.4f})")
+            else:
+                ref = f"sampled colours {_c(row['model_ratio'])} (no such shadow in the plate)"
             lines.append(f"    {row['shadow_model']} L{row['lights']} = {row['combination']} ({row['pixels']} px): "
-                         f"ratio {_c(row['ratio'])} vs plate {_c(row['plate_ratio'])}: mean diff "
+                         f"ratio {_c(row['ratio'])} vs {ref}: mean diff "
                          f"{row['mean_difference']:.4f}, max {row['max_difference']:.4f}")
         d = r["shadow_ratio_difference"]
         lines.append(f"    overall: mean {d['mean']:.4f}, max {d['max']:.4f}")
@@ -153,7 +164,7 @@ def format_report(r: dict) -> list[str]:
         lines.append("(b) no new shadow falls on a lit region of a shadow model")
     m = r["object_monotonicity"]
     lines.append(f"(c) object shading monotone in (t, a) over {m['pixels']} px: joint {m['joint']:.4f} "
-                 f"(vs t alone {m['vs_t']:.4f}, vs a alone {m['vs_a']:.4f})")
+                 f"(vs Σt alone {m['vs_t']:.4f}, vs a alone {m['vs_a']:.4f})")
     return lines
 
 
