@@ -20,7 +20,14 @@ from shotkit import SHARED_DATA
 
 from qcusd.exceptions import QcusdError
 from qcusd.imageio import read_image
-from qcusd.lights import angle_between, light_from_chrome_ball, reflect_view
+from qcusd.lights import (
+    Pinhole,
+    angle_between,
+    ball_cone,
+    light_from_chrome_ball,
+    perspective_ball_normal,
+    reflect_view,
+)
 
 MULTILUM = os.path.join(SHARED_DATA, "plates", "multilum", "probes")
 
@@ -45,6 +52,100 @@ def _synthetic_ball(light, size=64, sharpness=400.0):
 def test_synthetic_chrome_ball_within_a_few_degrees(light):
     fit = light_from_chrome_ball(_synthetic_ball(light), (32, 32, 32))
     assert angle_between(fit.direction, light) < 5.0  # well inside the 10° of the issue
+
+
+# --- a perspective plate: a mirror ball path-traced by Mitsuba off the optical axis ------------
+
+PW, PH, FOV = 320, 240, 60.0
+FX = (PW / 2) / np.tan(np.radians(FOV / 2))
+BALL_R = 0.45
+
+
+def _path_traced_ball(centre, light):
+    """Mitsuba ``path`` render of a perfect mirror sphere (camera at the origin looking down −Z)
+    under a small distant sphere light (0.9° across) in direction ``light`` and a dim sky; and the
+    circle a user would mark: the outline ellipse's bounding-box centre and mean half-extent,
+    from the sphere's tangent cone."""
+    from qcusd.backend import mitsuba
+
+    mi = mitsuba()
+    c = np.asarray(centre, float)
+    lt = np.asarray(light, float) / np.linalg.norm(light)
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "path", "max_depth": 3},
+        "sensor": {"type": "perspective", "fov": FOV, "fov_axis": "x",
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 0], target=[0, 0, -1], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": PW, "height": PH, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 16}},
+        "ball": {"type": "sphere", "center": c.tolist(), "radius": BALL_R,
+                 "bsdf": {"type": "conductor", "material": "none"}},
+        "sun": {"type": "sphere", "center": (c + 100 * lt).tolist(), "radius": 1.5,
+                "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [50.0, 50.0, 50.0]}}},
+        "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [0.2, 0.2, 0.2]}}})
+    img = np.array(mi.render(scene, seed=1))
+    d = np.linalg.norm(c)
+    axis = c / d
+    a = np.cross(axis, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(axis, a)
+    half = np.arcsin(BALL_R / d)
+    ph = np.linspace(0, 2 * np.pi, 720)
+    rays = np.cos(half) * axis + np.sin(half) * (np.cos(ph)[:, None] * a + np.sin(ph)[:, None] * b)
+    sx = PW / 2 + FX * rays[:, 0] / -rays[:, 2]
+    sy = PH / 2 - FX * rays[:, 1] / -rays[:, 2]
+    circle = ((sx.min() + sx.max()) / 2, (sy.min() + sy.max()) / 2, (np.ptp(sx) + np.ptp(sy)) / 4)
+    return img, circle, lt
+
+
+@pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0)])
+@pytest.mark.parametrize("light", [(-0.3, 0.7, 0.65), (0.5, 0.5, 0.7), (-0.7, -0.1, 0.4)])
+def test_perspective_ball_against_a_path_traced_plate(centre, light):
+    img, (cx, cy, r), truth = _path_traced_ball(centre, light)
+    x0, y0 = int(cx - r - 2), int(cy - r - 2)
+    crop = img[y0:int(cy + r + 3), x0:int(cx + r + 3)]
+    circle = (cx - x0, cy - y0, r)
+    fit = light_from_chrome_ball(crop, circle, camera=Pinhole(FX, FX, PW / 2, PH / 2), origin=(x0, y0))
+    ortho = light_from_chrome_ball(crop, circle)
+    assert fit.projection == "perspective" and ortho.projection == "orthographic"
+    err = angle_between(fit.direction, truth)
+    assert err < 2.5, f"perspective view: {err:.2f}° off"
+    # the head-on (orthographic) reading is what a ball this close and off-axis breaks
+    assert err < angle_between(ortho.direction, truth)
+
+
+@pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0), (2.0, 1.2, -3.5)])
+def test_ball_cone_recovers_the_sphere_from_its_outline(centre):
+    """The outline's bounding-box circle → the sphere's true direction and angular radius."""
+    c = np.asarray(centre, float)
+    d = np.linalg.norm(c)
+    axis = c / d
+    a = np.cross(axis, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(axis, a)
+    half = np.arcsin(BALL_R / d)
+    ph = np.linspace(0, 2 * np.pi, 4000)
+    rays = np.cos(half) * axis + np.sin(half) * (np.cos(ph)[:, None] * a + np.sin(ph)[:, None] * b)
+    sx = PW / 2 + FX * rays[:, 0] / -rays[:, 2]
+    sy = PH / 2 - FX * rays[:, 1] / -rays[:, 2]
+    # an axis-aligned bbox of a tilted ellipse is not its mean semi-axis: fit along/across instead
+    e = np.array([sx.mean() - PW / 2, sy.mean() - PH / 2])
+    e = e / np.linalg.norm(e) if np.linalg.norm(e) > 1e-9 else np.array([1.0, 0.0])
+    along = (sx - PW / 2) * e[0] + (sy - PH / 2) * e[1]
+    across = -(sx - PW / 2) * e[1] + (sy - PH / 2) * e[0]
+    mid = (along.min() + along.max()) / 2
+    circle = (PW / 2 + mid * e[0], PH / 2 + mid * e[1], (np.ptp(along) + np.ptp(across)) / 4)
+    got, alpha = ball_cone(circle, Pinhole(FX, FX, PW / 2, PH / 2))
+    assert angle_between(got, axis) < 0.01 and abs(np.degrees(alpha - half)) < 0.01
+
+
+def test_perspective_ball_normal_on_axis_is_the_orthographic_limit():
+    cam = Pinhole(1e6, 1e6, 50.0, 50.0)  # a very long lens: rays nearly parallel
+    n, e = perspective_ball_normal((60.0, 45.0), (50.0, 50.0, 20.0), cam)
+    assert np.allclose(e, [0, 0, 1], atol=1e-4)
+    assert np.allclose(n, [0.5, 0.25, np.sqrt(1 - 0.25 - 0.0625)], atol=1e-3)
+    # the silhouette: a ray past the outline takes the tangent point (n ⊥ E)
+    n2, e2 = perspective_ball_normal((75.0, 50.0), (50.0, 50.0, 20.0), cam)
+    assert abs(np.dot(n2, e2)) < 1e-3
 
 
 def test_reflect_view_is_the_mirror_direction():

@@ -68,6 +68,44 @@ def test_chrome_ball_and_ground(tmp_path, capsys):
     assert stage.GetPrimAtPath("/Shot/Lights/Flash").IsA(UsdLux.DistantLight)
 
 
+def test_chrome_ball_in_a_perspective_plate(tmp_path, capsys):
+    """The ball photographed in the plate (same size): the plate camera's perspective is used,
+    and the direction matches the path-traced light; a crop with --crop-origin gives the same."""
+    from test_lights_chrome_ball import FX, PH, PW, _path_traced_ball
+
+    from qcusd.imageio import write_exr
+    from qcusd.lights import angle_between
+    from qcusd.usdgeom import define_camera
+
+    img, (cx, cy, r), truth = _path_traced_ball((1.1, -0.75, -3.0), (-0.3, 0.7, 0.65))
+    shot = make_shot(str(tmp_path), plate_size=(PW, PH))
+    stage = Usd.Stage.Open(shot)
+    cam = define_camera(stage, "/Shot/Camera", PW, PH, FX, FX, PW / 2, PH / 2)
+    qc.Plate(stage.GetPrimAtPath("/Shot/Plate")).CreateCameraRel().SetTargets([cam.GetPath()])
+    stage.GetRootLayer().Save()
+    ball = str(tmp_path / "ball.exr")
+    write_exr(ball, {"R": img[..., 0], "G": img[..., 1], "B": img[..., 2]}, half=False, compression="zip")
+    assert main(["lights", shot, "--light", "Flash", "--chrome-ball", ball, "--ball-circle", f"{cx},{cy},{r}",
+                 "--json", "--dry-run"]) == 0
+    whole = json.loads(capsys.readouterr().out)["chrome_ball"]
+    assert whole["projection"] == "perspective" and whole["crop_origin"] == [0.0, 0.0]
+    assert angle_between(whole["direction_camera"], truth) < 2.5
+    x0, y0 = int(cx - r - 2), int(cy - r - 2)
+    crop = img[y0:int(cy + r + 3), x0:int(cx + r + 3)]
+    cropped = str(tmp_path / "crop.exr")
+    write_exr(cropped, {"R": crop[..., 0], "G": crop[..., 1], "B": crop[..., 2]}, half=False,
+              compression="zip")
+    args = ["lights", shot, "--light", "Flash", "--chrome-ball", cropped, "--ball-circle",
+            f"{cx - x0},{cy - y0},{r}", "--json", "--dry-run"]
+    assert main(args) == 0
+    head_on = json.loads(capsys.readouterr().out)["chrome_ball"]
+    assert head_on["projection"] == "orthographic"  # a crop without its origin: assumed head-on
+    assert main(args + ["--crop-origin", f"{x0},{y0}"]) == 0
+    c = json.loads(capsys.readouterr().out)["chrome_ball"]
+    assert c["projection"] == "perspective"
+    assert angle_between(c["direction_camera"], whole["direction_camera"]) < 1e-6
+
+
 @pytest.mark.parametrize("argv,msg", [
     (["--light", "K", "--pairs", "1,2:3,4"], "at least 2"),
     (["--light", "K", "--pairs", "1,2:3,4", "5,6;7,8"], "expected x0,y0:x1,y1"),
@@ -76,6 +114,8 @@ def test_chrome_ball_and_ground(tmp_path, capsys):
     (["--light", "Sky", "--pairs", "1,2:3,4", "5,6:7,8"], "DomeLight"),
     (["--light", "K", "--chrome-ball", "nope.png", "--ball-circle", "1,1,1"], "nope.png"),
     (["--ground", "/Shot/Materials/Object"], "expected a UsdGeom Plane or Mesh"),
+    (["--ground", "/Shot/Proxies/Ground", "--crop-origin", "1,2"], "only with --chrome-ball"),
+    (["--light", "K", "--chrome-ball", "b.png", "--ball-circle", "1,1,1", "--crop-origin", "1"], "2 comma"),
     ([], "nothing to do"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, msg):

@@ -54,6 +54,10 @@ def register(sub) -> None:
     p.add_argument("--parallel-tolerance", type=float, default=2.0, help="degrees (default 2)")
     p.add_argument("--chrome-ball", default=None, metavar="IMAGE", help="a chrome-ball crop")
     p.add_argument("--ball-circle", default=None, metavar="CX,CY,R", help="the ball's circle in the crop (pixels)")
+    p.add_argument("--crop-origin", default=None, metavar="X,Y",
+                   help="where the crop's top-left pixel sits in the plate: the ball is then seen through the "
+                        "plate camera's perspective (automatic when IMAGE is the plate's size; without either "
+                        "the view is taken as orthographic)")
     p.add_argument("--ground", default=None, metavar="PRIM", help="a plane/mesh proxy giving the ground normal")
     p.add_argument("--dome", default=None, help="DomeLight name for --ground (default: the shot's, else 'Sky')")
     p.add_argument("--dry-run", action="store_true", help="print the result, write nothing")
@@ -69,6 +73,8 @@ def run(args) -> int:
                                     parallel_tolerance=args.parallel_tolerance, chrome_ball=args.chrome_ball,
                                     ball_circle=(_floats(args.ball_circle, 3, "--ball-circle")
                                                  if args.ball_circle else None),
+                                    crop_origin=(_floats(args.crop_origin, 2, "--crop-origin")
+                                                 if args.crop_origin else None),
                                     ground=args.ground, dome=args.dome, dry_run=args.dry_run,
                                     pairs_given=args.pairs is not None)
     if args.json:

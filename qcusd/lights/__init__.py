@@ -6,9 +6,17 @@
 * :mod:`.hemisphere` — the hemispherical light's ground normal (Ch. 8.3).
 """
 
-from .chrome_ball import ChromeBallLight, light_from_chrome_ball, reflect_view
+from .chrome_ball import (
+    ChromeBallLight,
+    Pinhole,
+    ball_cone,
+    light_from_chrome_ball,
+    perspective_ball_normal,
+    reflect_view,
+)
 from .correspondences import LightFit, angle_between, fit_directional_light
 from .hemisphere import ground_normal_from_points, plane_normal
 
-__all__ = ["ChromeBallLight", "LightFit", "angle_between", "fit_directional_light", "ground_normal_from_points",
-           "light_from_chrome_ball", "plane_normal", "reflect_view"]
+__all__ = ["ChromeBallLight", "LightFit", "Pinhole", "angle_between", "ball_cone", "fit_directional_light",
+           "ground_normal_from_points", "light_from_chrome_ball", "perspective_ball_normal", "plane_normal",
+           "reflect_view"]

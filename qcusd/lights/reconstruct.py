@@ -6,7 +6,7 @@ import numpy as np
 
 from qcusd.exceptions import QcusdError
 
-from .chrome_ball import light_from_chrome_ball
+from .chrome_ball import Pinhole, light_from_chrome_ball
 from .correspondences import angle_between, fit_directional_light
 from .hemisphere import ground_normal_from_points, plane_normal
 
@@ -51,7 +51,7 @@ def _ground_normal(stage, prim_path: str, camera) -> tuple[np.ndarray, str]:
 
 
 def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, parallel_tolerance=2.0,
-               chrome_ball=None, ball_circle=None, ground=None, dome=None, dry_run=False,
+               chrome_ball=None, ball_circle=None, crop_origin=None, ground=None, dome=None, dry_run=False,
                pairs_given=False) -> dict:
     """Fit, author and save; returns the report (directions in camera and world space)."""
     from qcusd import schema as qc
@@ -78,6 +78,8 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
         raise QcusdError(f"--pairs: {len(pairs)} pair(s) (expected at least 2 occluder:shadow pairs)")
     if chrome_ball is not None and ball_circle is None:
         raise QcusdError("--chrome-ball: expected --ball-circle cx,cy,r as well")
+    if crop_origin is not None and chrome_ball is None:
+        raise QcusdError("--crop-origin: only with --chrome-ball")
 
     camera = _shot_camera(shot_path)
     rot = camera.cam_to_world[:3, :3]
@@ -108,9 +110,18 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
                                                focal=focal))
         elif chrome_ball is not None:
             img = read_image(chrome_ball, channels=3)
-            cb = light_from_chrome_ball(img, tuple(ball_circle))
+            origin = crop_origin
+            if origin is None and img.shape[:2] == (camera.height, camera.width):
+                origin = (0.0, 0.0)  # the plate itself (or a same-size frame of it)
+            pinhole = None
+            if origin is not None and camera.projection == "perspective":
+                pinhole = Pinhole(camera.fx, camera.fy, camera.cx, camera.cy)
+            cb = light_from_chrome_ball(img, tuple(ball_circle), camera=pinhole,
+                                        origin=origin if origin is not None else (0.0, 0.0))
             d_world = rot @ cb.direction
-            report["chrome_ball"] = {"image": chrome_ball, "highlight": list(cb.highlight),
+            report["chrome_ball"] = {"image": chrome_ball, "projection": cb.projection,
+                                     "crop_origin": None if origin is None else [float(v) for v in origin],
+                                     "highlight": list(cb.highlight),
                                      "normal_camera": [float(v) for v in cb.normal],
                                      "direction_camera": [float(v) for v in cb.direction]}
             report["direction_world"] = [float(v) for v in d_world / np.linalg.norm(d_world)]
@@ -142,7 +153,8 @@ def format_report(r: dict) -> list[str]:
             lines.append(f"  angle between the hypotheses: {f['hypotheses_angle_deg']:.2f}°")
     if "chrome_ball" in r:
         c = r["chrome_ball"]
-        lines.append(f"chrome ball: highlight ({c['highlight'][0]:.2f}, {c['highlight'][1]:.2f}), normal "
+        lines.append(f"chrome ball ({c['projection']} view): highlight ({c['highlight'][0]:.2f}, "
+                     f"{c['highlight'][1]:.2f}), normal "
                      f"{_v(c['normal_camera'])}, n_L(camera) = {_v(c['direction_camera'])}")
     if "direction_world" in r:
         lines.append(f"<{r['light']}> (qc:light:index {r['index']}, {'new' if r['created'] else 'replaced'}): "

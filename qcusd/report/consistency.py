@@ -147,7 +147,8 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
             continue
         whole = region_of(k)
         masks = [getattr(by_index.get(li), "shadow_mask", None) for li in sm.light_indices]
-        measured_plate = plate_shadow_ratios(plate if shadow_plate is None else shadow_plate, whole, masks, decode=decode, threshold=threshold,
+        measured_plate = plate_shadow_ratios(plate if shadow_plate is None else shadow_plate, whole, masks,
+                                             decode=decode, threshold=threshold,
                                              min_pixels=min_pixels)
         region = whole & free
         lit_old = np.ones_like(region)
