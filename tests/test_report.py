@@ -13,7 +13,13 @@ from shotkit import REPO
 
 from qcusd.cli import main
 from qcusd.imageio import read_image
-from qcusd.report import changed_region, object_monotonicity, outside_proportionality, plate_shadow_ratios, shadow_ratios
+from qcusd.report import (
+    changed_region,
+    object_monotonicity,
+    outside_proportionality,
+    plate_shadow_ratios,
+    shadow_ratios,
+)
 
 CAUSTICS = os.path.join(REPO, "shots", "caustics", "shot.usda")
 
