@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pickle
 import time as _time
 from dataclasses import dataclass, field
 
@@ -37,12 +38,22 @@ def frame_seed(time: float) -> int:
     return int.from_bytes(digest, "little")
 
 
+def _scene_key(shot: Shot) -> str:
+    """A digest of what the static part is built from (camera, proxies, lights): frames of an
+    animated shot with the same key share one G-buffer and BVH."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(pickle.dumps((shot.camera, shot.proxies, shot.lights), protocol=4))
+    return h.hexdigest()
+
+
 class ShotContext:
-    """What stays the same across a shot's frames: built once per shot (per worker)."""
+    """What stays the same across a shot's frames: built once per shot (per worker).
+
+    When the shot's camera, proxies or lights are animated (``Shot.animated``), each frame reads
+    the shot at its time and the G-buffer, proxy mesh and renderer are rebuilt whenever what
+    they are made of differs from the frame before (a held camera costs nothing)."""
 
     def __init__(self, shot: Shot, *, spp: int | None = None):
-        from .proxy import build_gbuffer, build_proxy_mesh
-
         self.shot = shot
         settings = shot.settings
         if spp is not None:
@@ -52,6 +63,12 @@ class ShotContext:
 
             settings = replace(settings, spp=spp)
         self.settings = settings
+        self.builds = 0
+        self._build(shot)
+
+    def _build(self, shot: Shot) -> None:
+        from .proxy import build_gbuffer, build_proxy_mesh
+
         t0 = _time.perf_counter()
         self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies)
         self.proxy_mesh: ProxyMesh = build_proxy_mesh(self.gbuffer)
@@ -61,16 +78,31 @@ class ShotContext:
         mitsuba()
         from .renderer import FrameRenderer
 
-        self.renderer = FrameRenderer(shot.camera, self.gbuffer, self.proxy_mesh, shot.lights, settings)
+        self.renderer = FrameRenderer(shot.camera, self.gbuffer, self.proxy_mesh, shot.lights, self.settings)
         self.static_seconds = {"gbuffer": t1 - t0, "bvh": _time.perf_counter() - t1}
         self.ranges = [m.illumination_range for m in shot.materials]
         self.ambient_ranges = [m.ambient_range for m in shot.materials]
+        self.current = shot
+        self.key = _scene_key(shot) if shot.animated else None
+        self.builds += 1
+
+    def shot_at(self, time: float) -> Shot:
+        """The shot read at ``time``, with the static part rebuilt if it changed."""
+        shot = self.shot.at(time)
+        if shot is not self.current:
+            if shot.animated and _scene_key(shot) != self.key:
+                self._build(shot)
+            else:
+                self.current = shot
+        return shot
 
     def render(self, time: float) -> FrameResult:
         from .composite import composite_frame
 
-        shot = self.shot
         t0 = _time.perf_counter()
+        builds = self.builds
+        shot = self.shot_at(time)
+        rebuilt = self.builds > builds
         plate = shot.plate.pixels(time)
         meshes = shot.cg_meshes(time)
         for m in meshes:
@@ -89,8 +121,10 @@ class ShotContext:
         result = composite_frame(plate, self.gbuffer, aovs, shot.lights, shot.shadow_models, shot.materials,
                                  shot.proxies, color_space=shot.plate.color_space)
         t3 = _time.perf_counter()
-        return FrameResult(time, plate, aovs, result.comp, result.obj,
-                           {"read": t1 - t0, "render": t2 - t1, "composite": t3 - t2})
+        seconds = {"read": t1 - t0, "render": t2 - t1, "composite": t3 - t2}
+        if rebuilt:  # an animated camera, proxy or light moved: the read includes the rebuild
+            seconds["rebuild"] = sum(self.static_seconds.values())
+        return FrameResult(time, plate, aovs, result.comp, result.obj, seconds)
 
 
 # --------------------------------------------------------------------------------------------

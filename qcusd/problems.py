@@ -42,7 +42,9 @@ class Problems:
     def __len__(self) -> int:
         return len(self.items)
 
-    def raise_first(self) -> None:
+    def raise_first(self, when: str | None = None) -> None:
+        """Raise ShotError with the first problem; ``when`` (e.g. "at frame 7") is appended."""
         if self.items:
+            at = f" ({when})" if when else ""
             more = f" (and {len(self.items) - 1} more: run 'qcusd check')" if len(self.items) > 1 else ""
-            raise ShotError(f"{self.items[0]}{more}")
+            raise ShotError(f"{self.items[0]}{at}{more}")

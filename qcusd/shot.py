@@ -111,6 +111,20 @@ class Shot:
     problems: Problems
     stage: Usd.Stage | None = field(default=None, repr=False)
     material_of_mesh: dict[str, int] = field(default_factory=dict)
+    #: prims of the camera, proxies and lights whose transform or attributes are time-sampled
+    animated: list[str] = field(default_factory=list)
+    #: the time code the camera, proxies, lights, shadow models and materials were read at
+    time: float = 1.0
+
+    def at(self, time: float) -> "Shot":
+        """The shot with its camera, proxies and lights (and everything else) read at ``time``;
+        the shot itself when none of them is animated. Raises ShotError on the first problem at
+        that time (a NaN transform on one frame, a missing mask of a sequence)."""
+        if not self.animated or float(time) == self.time or self.stage is None:
+            return self
+        shot = _Reader(self.stage, self.path, time=float(time)).read()
+        shot.problems.raise_first(f"at frame {float(time):g}")
+        return shot
 
     @property
     def indexed_lights(self) -> list[LightSpec]:
@@ -178,12 +192,14 @@ def read_shot(path: str) -> Shot:
 
 
 class _Reader:
-    def __init__(self, stage: Usd.Stage, path: str):
+    def __init__(self, stage: Usd.Stage, path: str, *, time: float | None = None):
         self.stage = stage
         self.path = path
         self.problems = Problems()
         self.frames = _frames(stage)
-        self.tc = Usd.TimeCode(self.frames[0])  # numeric: time samples count even without a range
+        self.time = float(self.frames[0] if time is None else time)
+        self.tc = Usd.TimeCode(self.time)  # numeric: time samples count even without a range
+        self.animated: list[str] = []
         self.width = self.height = 0
         self.bad_attrs: set = set()  # properties authored with the wrong type
 
@@ -250,13 +266,16 @@ class _Reader:
 
     # -- the whole shot -------------------------------------------------------------------
 
-    def _note_static(self, prim, what: str) -> None:
-        """Camera, proxies and lights are read once per shot (the G-buffer and proxy BVH are
-        static): say so when one of them is animated."""
-        if len(self.frames) > 1 and prim.IsA(UsdGeom.Xformable) and \
-                UsdGeom.Xformable(prim).TransformMightBeTimeVarying():
-            self.problems.note(f"<{prim.GetPath()}>: the {what} is animated but is read once, at frame "
-                               f"{self.frames[0]:g} (animated cameras, proxies and lights are not supported yet)")
+    def _note_animated(self, prim, what: str) -> None:
+        """Record a camera, proxy or light whose world transform (its own or an ancestor's
+        xformOps) or any attribute is time-sampled: the frame then re-reads the shot at its
+        time and rebuilds the G-buffer and BVH when they change (``Shot.at``)."""
+        if len(self.frames) < 2 or not _might_vary(prim):
+            return
+        self.animated.append(str(prim.GetPath()))
+        if self.time == self.frames[0]:
+            self.problems.note(f"<{prim.GetPath()}>: the {what} is animated (re-read per frame; the "
+                               "G-buffer and proxy BVH are rebuilt on the frames where it changes)")
 
     def read(self) -> Shot:
         prims = [p for p in self.stage.Traverse()]
@@ -274,7 +293,7 @@ class _Reader:
         if name == "shot":  # shots/<name>/shot.usda -> <name>
             name = os.path.basename(os.path.dirname(os.path.abspath(self.path))) or name
         return Shot(self.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
-                    settings, self.frames, self.problems, self.stage, mat_of_mesh)
+                    settings, self.frames, self.problems, self.stage, mat_of_mesh, self.animated, self.time)
 
     # -- property names and types -----------------------------------------------------------
 
@@ -406,7 +425,7 @@ class _Reader:
                               f"target <{cam.GetPath()}> is a {cam.GetTypeName() or 'typeless prim'} "
                               "(expected a UsdGeom.Camera)")
             return plate_camera(None, plate.width, plate.height, self.tc)
-        self._note_static(cam, "plate camera")
+        self._note_animated(cam, "plate camera")
         camera = plate_camera(cam, plate.width, plate.height, self.tc)
         if not (np.all(np.isfinite(camera.cam_to_world)) and np.isfinite(camera.fx) and camera.fx > 0
                 and np.isfinite(camera.fy) and camera.fy > 0):
@@ -432,7 +451,7 @@ class _Reader:
             if not np.all(np.isfinite(m)):
                 self.problems.add(prim.GetPath(), None, "world transform has NaN/inf (expected a finite xform)")
                 continue
-            self._note_static(prim, "light")
+            self._note_animated(prim, "light")
             spec = LightSpec(str(prim.GetPath()), "dome" if type_name in DOME_TYPES else
                              ("distant" if type_name in DISTANT_TYPES else "sphere"))
             spec.shadow_mask = self._image(api.GetShadowMaskAttr(), prim, what="shadow mask")
@@ -547,7 +566,7 @@ class _Reader:
             spec = self._proxy_geometry(prim, camera)
             if spec is None:
                 continue
-            self._note_static(prim, "proxy")
+            self._note_animated(prim, "proxy")
             spec.layer = int(self._value(api.GetLayerAttr(), 0))
             tokens = list(self._value(api.GetReceivesAttr(), [qc.RECEIVES_SHADOW, qc.RECEIVES_AMBIENT]))
             bad = [t for t in tokens if t not in qc.RECEIVES]
@@ -815,6 +834,19 @@ def _usd_error_reason(text: str) -> str:
         if line:
             return line if len(line) < 200 else line[:197] + "..."
     return "unreadable"
+
+
+def _might_vary(prim: Usd.Prim) -> bool:
+    """Whether the prim's world transform or any of its attributes may change over time."""
+    for attr in prim.GetAttributes():
+        if attr.ValueMightBeTimeVarying():
+            return True
+    p = prim
+    while p and not p.IsPseudoRoot():
+        if p.IsA(UsdGeom.Xformable) and UsdGeom.Xformable(p).TransformMightBeTimeVarying():
+            return True
+        p = p.GetParent()
+    return False
 
 
 def _frames(stage: Usd.Stage) -> list[float]:

@@ -72,6 +72,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
 
     shot = open_shot(shot_path)
     t = _frame_time(shot, frame)
+    shot = shot.at(t)  # an animated camera, proxy or light: the frame's own
     if output is not None and not output.lower().endswith(".png"):
         raise QcusdError(f"-o {output}: expected a .png file name")
     plate = shot.plate.pixels(t)
