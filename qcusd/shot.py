@@ -399,6 +399,19 @@ class _Reader:
             self.problems.add(prim.GetPath(), sch.GetColorSpaceAttr().GetName(),
                               f"{color_space!r} (expected one of {', '.join(qc.COLOR_SPACES)})")
         caustic_free = self._asset(sch.GetCausticFreeFileAttr(), prim)
+        if caustic_free is not None:
+            attr_name = sch.GetCausticFreeFileAttr().GetName()
+            try:
+                cf = image_info(caustic_free)
+            except ImageError as exc:
+                self.problems.add(prim.GetPath(), attr_name, f"{exc} (expected the caustic-free plate image)")
+                caustic_free = None
+            else:
+                if (cf.width, cf.height) != (info.width, info.height):
+                    self.problems.add(prim.GetPath(), attr_name,
+                                      f"{os.path.basename(caustic_free)} is {cf.width}x{cf.height} "
+                                      f"(expected the plate's {info.width}x{info.height})")
+                    caustic_free = None
         caustic_index = 0
         for light in self._targets(sch.GetCausticLightRel(), prim, expect="a light with QcLightAPI")[:1]:
             index_attr = qc.LightAPI(light).GetIndexAttr() if qc.LightAPI(light) else None

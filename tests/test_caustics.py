@@ -112,3 +112,13 @@ def test_pipeline_hook(tmp_path):
     assert shadowed.any()
     # inside the new shadow the caustic-free plate (darker here) shows through
     assert np.all(r2.comp[shadowed][:, :3] <= r0.comp[shadowed][:, :3] + 1e-6)
+
+
+def test_a_caustic_free_plate_of_another_size_is_a_check_problem(tmp_path):
+    from qcusd.shot import read_shot
+
+    shot = _caustic_shot(str(tmp_path), free_value=0.5)
+    write_png(os.path.join(str(tmp_path), "free.png"), np.full((24, 32, 3), 0.5))
+    problems = read_shot(shot).problems.items
+    assert any(str(p).startswith("</Shot/Plate>.qc:causticFreeFile: free.png is 32x24 (expected the plate's 64x48)")
+               for p in problems), problems

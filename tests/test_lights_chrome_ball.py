@@ -16,6 +16,8 @@ import os
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shotkit import SHARED_DATA
 
 from qcusd.exceptions import QcusdError
@@ -28,6 +30,7 @@ from qcusd.lights import (
     perspective_ball_normal,
     reflect_view,
 )
+from qcusd.lights.chrome_ball import _outline
 
 MULTILUM = os.path.join(SHARED_DATA, "plates", "multilum", "probes")
 
@@ -63,7 +66,7 @@ BALL_R = 0.45
 
 def _path_traced_ball(centre, light):
     """Mitsuba ``path`` render of a perfect mirror sphere (camera at the origin looking down −Z)
-    under a small distant sphere light (0.9° across) in direction ``light`` and a dim sky; and the
+    under a small distant sphere light (1.7° across) in direction ``light`` and a dim sky; and the
     circle a user would mark: the outline ellipse's bounding-box centre and mean half-extent,
     from the sphere's tangent cone."""
     from qcusd.backend import mitsuba
@@ -97,6 +100,30 @@ def _path_traced_ball(centre, light):
     return img, circle, lt
 
 
+def _outline_circle(centre):
+    """The circle a user fits to the ball's outline: a least-squares (Kåsa) circle through the
+    centres of the boundary pixels of the ball's coverage in a Mitsuba render (``aov`` depth)."""
+    from qcusd.backend import mitsuba
+
+    mi = mitsuba()
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "aov", "aovs": "dd:depth"},
+        "sensor": {"type": "perspective", "fov": FOV, "fov_axis": "x",
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 0], target=[0, 0, -1], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": PW, "height": PH, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 4}},
+        "ball": {"type": "sphere", "center": list(centre), "radius": BALL_R}})
+    cov = np.array(mi.render(scene))[..., 0] > 0
+    inner = cov.copy()
+    inner[1:-1, 1:-1] = cov[1:-1, 1:-1] & cov[:-2, 1:-1] & cov[2:, 1:-1] & cov[1:-1, :-2] & cov[1:-1, 2:]
+    ys, xs = np.nonzero(cov & ~inner)
+    x, y = xs + 0.5, ys + 0.5
+    a = np.stack([x, y, np.ones_like(x)], 1)
+    (d, e, f), *_ = np.linalg.lstsq(a, x * x + y * y, rcond=None)
+    cx, cy = d / 2, e / 2
+    return cx, cy, np.sqrt(f + cx * cx + cy * cy) + 0.5  # boundary pixel centres sit ~½ px inside
+
+
 @pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0)])
 @pytest.mark.parametrize("light", [(-0.3, 0.7, 0.65), (0.5, 0.5, 0.7), (-0.7, -0.1, 0.4)])
 def test_perspective_ball_against_a_path_traced_plate(centre, light):
@@ -108,12 +135,21 @@ def test_perspective_ball_against_a_path_traced_plate(centre, light):
     ortho = light_from_chrome_ball(crop, circle)
     assert fit.projection == "perspective" and ortho.projection == "orthographic"
     err = angle_between(fit.direction, truth)
-    assert err < 2.5, f"perspective view: {err:.2f}° off"
+    assert err < 2.0, f"perspective view: {err:.2f}° off"
     # the head-on (orthographic) reading is what a ball this close and off-axis breaks
     assert err < angle_between(ortho.direction, truth)
 
 
-@pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0), (2.0, 1.2, -3.5)])
+@pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8)])
+def test_perspective_ball_with_a_circle_fitted_to_the_rendered_outline(centre):
+    img, _, truth = _path_traced_ball(centre, (-0.3, 0.7, 0.65))
+    cx, cy, r = _outline_circle(centre)
+    fit = light_from_chrome_ball(img, (cx, cy, r), camera=Pinhole(FX, FX, PW / 2, PH / 2))
+    assert angle_between(fit.direction, truth) < 2.0
+
+
+@pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0), (2.0, 1.2, -3.5),
+                                    (3.5, 0.5, -2.0), (2.5, 2.0, -1.5)])  # the last two: θ = 61°, 65°
 def test_ball_cone_recovers_the_sphere_from_its_outline(centre):
     """The outline's bounding-box circle → the sphere's true direction and angular radius."""
     c = np.asarray(centre, float)
@@ -136,6 +172,21 @@ def test_ball_cone_recovers_the_sphere_from_its_outline(centre):
     circle = (PW / 2 + mid * e[0], PH / 2 + mid * e[1], (np.ptp(along) + np.ptp(across)) / 4)
     got, alpha = ball_cone(circle, Pinhole(FX, FX, PW / 2, PH / 2))
     assert angle_between(got, axis) < 0.01 and abs(np.degrees(alpha - half)) < 0.01
+
+
+@given(st.floats(0.0, 10.0), st.floats(0.0, 2 * np.pi), st.floats(1e-3, 10.0))
+@settings(max_examples=200, deadline=None)
+def test_ball_cone_inverts_the_outline_anywhere_in_front_of_the_camera(rho, phi, rad):
+    """Any outline (centre ρ from the principal point, mean semi-axis, focal 1) has its sphere:
+    the cone found reproduces it, and lies wholly in front of the camera."""
+    cam = Pinhole(100.0, 100.0, 0.0, 0.0)
+    axis, alpha = ball_cone((100 * rho * np.cos(phi), 100 * rho * np.sin(phi), 100 * rad), cam)
+    theta = np.arctan2(np.hypot(axis[0], axis[1]), -axis[2])  # (arccos loses θ near the axis)
+    assert 0 < alpha and theta + alpha < np.pi / 2
+    centre, mean_axis = _outline(theta, alpha)
+    assert np.isclose(centre, rho, rtol=1e-7, atol=1e-9) and np.isclose(mean_axis, rad, rtol=1e-7)
+    if rho > 1e-6:  # the axis leans toward the circle's side of the image (y down → camera −y)
+        assert np.isclose(np.arctan2(-axis[1], axis[0]), np.arctan2(np.sin(phi), np.cos(phi)), atol=1e-6)
 
 
 def test_perspective_ball_normal_on_axis_is_the_orthographic_limit():

@@ -104,6 +104,10 @@ def test_chrome_ball_in_a_perspective_plate(tmp_path, capsys):
     c = json.loads(capsys.readouterr().out)["chrome_ball"]
     assert c["projection"] == "perspective"
     assert angle_between(c["direction_camera"], whole["direction_camera"]) < 1e-6
+    # the plate-sized image forced head-on
+    assert main(["lights", shot, "--light", "Flash", "--chrome-ball", ball, "--ball-circle", f"{cx},{cy},{r}",
+                 "--crop-origin", "none", "--json", "--dry-run"]) == 0
+    assert json.loads(capsys.readouterr().out)["chrome_ball"]["projection"] == "orthographic"
 
 
 @pytest.mark.parametrize("argv,msg", [
@@ -116,6 +120,8 @@ def test_chrome_ball_in_a_perspective_plate(tmp_path, capsys):
     (["--ground", "/Shot/Materials/Object"], "expected a UsdGeom Plane or Mesh"),
     (["--ground", "/Shot/Proxies/Ground", "--crop-origin", "1,2"], "only with --chrome-ball"),
     (["--light", "K", "--chrome-ball", "b.png", "--ball-circle", "1,1,1", "--crop-origin", "1"], "2 comma"),
+    (["--light", "K", "--chrome-ball", "b.png", "--ball-circle", "1,1,1", "--crop-origin", "nan,0"], "finite"),
+    (["--light", "K", "--chrome-ball", "b.png", "--ball-circle", "inf,1,1"], "finite"),
     ([], "nothing to do"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, msg):

@@ -103,8 +103,8 @@ def test_bad_input(tmp_path, capsys, argv, msg):
     assert sorted(os.listdir(tmp_path)) == before
 
 
-def _two_light_ground(ratio_real, ratio_new, *, h=40, w=60, noise=0.0, seed=0):
-    """A uniform ground (albedo colour F(11) = lit) with a real shadow of light 0 in the plate
+def _sunlit_ground(ratio_real, ratio_new, *, h=40, w=60, noise=0.0, seed=0):
+    """A uniform ground (lit colour F(1)) under one light with a real shadow of it in the plate
     (ratio ``ratio_real``) and a new shadow of light 0 in the composite (ratio ``ratio_new``)."""
     from qcusd.values import LightSpec, ShadowModelSpec
 
@@ -129,7 +129,7 @@ def _two_light_ground(ratio_real, ratio_new, *, h=40, w=60, noise=0.0, seed=0):
 
 def test_shadow_ratios_are_measured_against_the_plates_real_shadows():
     real = (0.30, 0.35, 0.45)
-    comp, plate, shadow, ao, alpha, lights, sms = _two_light_ground(real, real, noise=0.01)
+    comp, plate, shadow, ao, alpha, lights, sms = _sunlit_ground(real, real, noise=0.01)
     rows = shadow_ratios(comp, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
     (row,) = rows
     assert row["reference"] == "plate shadows" and row["combination"] == "0"
@@ -137,13 +137,13 @@ def test_shadow_ratios_are_measured_against_the_plates_real_shadows():
     assert np.allclose(row["ratio"], real, atol=1e-6) and row["max_difference"] < 0.01
     assert np.allclose(row["model_ratio"], 0.5) and abs(row["model_vs_plate"] - 0.2) < 0.01
     # a new shadow too blue by 0.1 in B is reported as 0.1 off
-    comp2, *_ = _two_light_ground(real, (0.30, 0.35, 0.55))
+    comp2, *_ = _sunlit_ground(real, (0.30, 0.35, 0.55))
     (row2,) = shadow_ratios(comp2, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
     assert abs(row2["max_difference"] - 0.1) < 0.01 and abs(row2["mean_difference"] - 0.1 / 3) < 0.01
 
 
 def test_shadow_ratios_fall_back_to_the_sampled_colours_without_a_real_shadow():
-    comp, plate, shadow, ao, alpha, lights, sms = _two_light_ground((0.3, 0.3, 0.3), (0.5, 0.5, 0.5))
+    comp, plate, shadow, ao, alpha, lights, sms = _sunlit_ground((0.3, 0.3, 0.3), (0.5, 0.5, 0.5))
     lights[0].shadow_mask = None  # the plate shows no shadow of that light
     plate = np.broadcast_to(plate[0, 0], plate.shape).copy()
     comp = plate.copy()
@@ -164,14 +164,42 @@ def test_plate_shadow_ratios_leave_out_mask_edges():
     assert np.allclose(ratio, 0.25) and count == 36  # the inner 6x6 after a 2-px erosion
 
 
-@pytest.mark.parametrize("bad", [np.nan])
-def test_plate_shadow_ratios_nan_propagates(bad):
-    plate = np.full((30, 30, 3), 0.8)
-    mask = np.ones((30, 30))
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_plate_shadow_ratios_leave_out_non_finite_pixels(bad):
+    """A dead pixel (NaN/inf) in the lit part or in the shadow is left out — it does not spoil
+    the windows around it (a cumulative sum would carry it across the plate)."""
+    plate = np.full((40, 40, 3), 0.8)
+    mask = np.ones((40, 40))
     mask[10:20, 10:20] = 0.0
-    plate[10:20, 10:20] = bad
-    (ratio, _), = plate_shadow_ratios(plate, np.ones((30, 30), bool), [mask], min_pixels=4, radius=10).values()
-    assert np.all(np.isnan(ratio))
+    plate[10:20, 10:20] = 0.2
+    plate[2, 2] = bad  # lit
+    plate[14, 14] = bad  # in the shadow
+    (ratio, count), = plate_shadow_ratios(plate, np.ones((40, 40), bool), [mask], min_pixels=4,
+                                          radius=10).values()
+    assert np.allclose(ratio, 0.25) and count == 35
+    # a shadow made only of NaN has no ratio: the combination is absent (the sampled colours are used)
+    plate[10:20, 10:20] = np.nan
+    assert plate_shadow_ratios(plate, np.ones((40, 40), bool), [mask], min_pixels=4, radius=10) == {}
+
+
+def test_plate_shadow_ratios_two_lights_in_bit_order():
+    """Light i is bit i (1 = lit): the plate shows 01 (L0 lit, L1 blocked), 10 and 00."""
+    h, w = 60, 90
+    lit = np.array([0.8, 0.7, 0.6])
+    f = {0b11: 1.0, 0b01: np.array([0.6, 0.65, 0.7]), 0b10: np.array([0.5, 0.4, 0.3]),
+         0b00: np.array([0.1, 0.12, 0.15])}
+    m0 = np.ones((h, w))
+    m1 = np.ones((h, w))
+    m1[10:50, 10:40] = 0.0  # L1 blocked (combination 01 where L0 is lit)
+    m0[10:50, 30:70] = 0.0  # L0 blocked (10 where L1 is lit, 00 where both are)
+    plate = np.broadcast_to(lit, (h, w, 3)).copy()
+    for idx, ratio in f.items():
+        sel = ((m0 > 0.5) == bool(idx & 1)) & ((m1 > 0.5) == bool(idx & 2))
+        plate[sel] = lit * ratio
+    got = plate_shadow_ratios(plate, np.ones((h, w), bool), [m0, m1], min_pixels=10, radius=30)
+    assert sorted(got) == [0b00, 0b01, 0b10]
+    for idx in (0b00, 0b01, 0b10):
+        assert np.allclose(got[idx][0], f[idx], atol=1e-9), idx
 
 
 def test_object_monotonicity_takes_every_light():

@@ -12,6 +12,7 @@ Prints the fit (``--json``: as JSON) and rewrites SHOT atomically (``--dry-run``
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from qcusd.exceptions import QcusdError
@@ -32,11 +33,20 @@ def _pair(text: str):
 def _floats(text: str, n: int, what: str):
     try:
         v = [float(x) for x in text.split(",")]
-        if len(v) != n:
+        if len(v) != n or not all(math.isfinite(x) for x in v):
             raise ValueError
     except ValueError:
-        raise QcusdError(f"{what} {text!r}: expected {n} comma-separated numbers") from None
+        raise QcusdError(f"{what} {text!r}: expected {n} comma-separated finite numbers") from None
     return v
+
+
+def _crop_origin(text: str | None):
+    """None: decide from the image's size; "none": orthographic; else the crop's x,y."""
+    if text is None:
+        return None
+    if text.strip().lower() == "none":
+        return "none"
+    return _floats(text, 2, "--crop-origin")
 
 
 def register(sub) -> None:
@@ -56,8 +66,8 @@ def register(sub) -> None:
     p.add_argument("--ball-circle", default=None, metavar="CX,CY,R", help="the ball's circle in the crop (pixels)")
     p.add_argument("--crop-origin", default=None, metavar="X,Y",
                    help="where the crop's top-left pixel sits in the plate: the ball is then seen through the "
-                        "plate camera's perspective (automatic when IMAGE is the plate's size; without either "
-                        "the view is taken as orthographic)")
+                        "plate camera's perspective (automatic, 0,0, when IMAGE is the plate's size; 'none' or "
+                        "without either: the view is taken as orthographic, a ball photographed head-on)")
     p.add_argument("--ground", default=None, metavar="PRIM", help="a plane/mesh proxy giving the ground normal")
     p.add_argument("--dome", default=None, help="DomeLight name for --ground (default: the shot's, else 'Sky')")
     p.add_argument("--dry-run", action="store_true", help="print the result, write nothing")
@@ -73,8 +83,7 @@ def run(args) -> int:
                                     parallel_tolerance=args.parallel_tolerance, chrome_ball=args.chrome_ball,
                                     ball_circle=(_floats(args.ball_circle, 3, "--ball-circle")
                                                  if args.ball_circle else None),
-                                    crop_origin=(_floats(args.crop_origin, 2, "--crop-origin")
-                                                 if args.crop_origin else None),
+                                    crop_origin=_crop_origin(args.crop_origin),
                                     ground=args.ground, dome=args.dome, dry_run=args.dry_run,
                                     pairs_given=args.pairs is not None)
     if args.json:

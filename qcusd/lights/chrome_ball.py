@@ -49,9 +49,11 @@ class Pinhole:
     cx: float
     cy: float
 
-    def ray(self, x: float, y: float) -> np.ndarray:
-        d = np.array([(x - self.cx) / self.fx, -(y - self.cy) / self.fy, -1.0])
-        return d / np.linalg.norm(d)
+    def ray(self, x, y) -> np.ndarray:
+        """Unit camera-space ray(s) through plate position(s) (x, y); shape (..., 3)."""
+        x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+        d = np.stack([(x - self.cx) / self.fx, -(y - self.cy) / self.fy, -np.ones_like(x)], axis=-1)
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def _outline(theta: float, alpha: float) -> tuple[float, float]:
@@ -73,13 +75,18 @@ def ball_cone(circle, camera: "Pinhole") -> tuple[np.ndarray, float]:
     Off the optical axis a sphere's outline is an ellipse stretched toward the principal point,
     whose centre is not the projection of the sphere's centre. A marked circle is taken as that
     ellipse's centre and mean semi-axis; θ and α are solved from them (Newton's method on
-    ``_outline``)."""
+    ``_outline``). Raises QcusdError when no sphere in front of the camera has that outline.
+    """
     cx, cy, r = (float(v) for v in circle)
     f = float(np.sqrt(camera.fx * camera.fy))
     u, v = (cx - camera.cx) / camera.fx, (cy - camera.cy) / camera.fy
     rho, rad = float(np.hypot(u, v)), r / f
-    theta, alpha = float(np.arctan(rho)), float(np.arctan(rad))
-    for _ in range(30):
+    # start inside the domain θ + α < π/2 (the whole cone in front of the camera): off-axis the
+    # outline's semi-axes grow like 1/cos²θ, so the marked radius overstates α there
+    theta = float(np.arctan(rho))
+    alpha = float(min(np.arctan(rad * np.cos(theta) ** 2), 0.9 * (np.pi / 2 - theta)))
+    res = np.array([np.inf, np.inf])
+    for _ in range(50):
         c0, m0 = _outline(theta, alpha)
         res = np.array([c0 - rho, m0 - rad])
         if np.max(np.abs(res)) < 1e-12:
@@ -88,9 +95,16 @@ def ball_cone(circle, camera: "Pinhole") -> tuple[np.ndarray, float]:
         ct, mt = _outline(theta + h, alpha)
         ca, ma = _outline(theta, alpha + h)
         jac = np.array([[ct - c0, ca - c0], [mt - m0, ma - m0]]) / h
-        step = np.linalg.solve(jac, res)
+        try:
+            step = np.linalg.solve(jac, res)
+        except np.linalg.LinAlgError:
+            break
         theta = float(np.clip(theta - step[0], 0.0, np.pi / 2 - 1e-6))
-        alpha = float(np.clip(alpha - step[1], 1e-9, np.pi / 2 - theta - 1e-9))
+        alpha = float(np.clip(alpha - step[1], 1e-9, 0.999 * (np.pi / 2 - theta)))
+    scale = max(1.0, rho, rad)
+    if not (np.all(np.isfinite(res)) and np.max(np.abs(res)) < 1e-9 * scale):
+        raise QcusdError(f"ball circle {cx:g},{cy:g},{r:g}: no sphere in front of the camera has this outline "
+                         f"(expected the ball's outline in plate pixels, for fx = {camera.fx:g} px)")
     eu, ev = (u / rho, v / rho) if rho > 1e-12 else (1.0, 0.0)
     axis = np.array([np.sin(theta) * eu, -np.sin(theta) * ev, -np.cos(theta)])
     return axis / np.linalg.norm(axis), alpha
@@ -129,7 +143,8 @@ def light_from_chrome_ball(image: np.ndarray, circle: tuple[float, float, float]
     ``image`` (H, W[, C]) in any scale; ``circle`` = (cx, cy, r) in crop pixels (pixel centres
     at +0.5); only pixels within ``inner``·r of the centre count (the rim's normals are
     unreliable). With ``camera`` (the plate's pinhole) and ``origin`` (the crop's top-left
-    corner in plate pixels) the view is the camera's perspective; without, orthographic.
+    corner in plate pixels) the view is the camera's perspective and "inside" means within
+    ``inner``·α of the sphere's direction (its outline is an ellipse); without, orthographic.
     """
     img = np.asarray(image, np.float64)
     lum = img if img.ndim == 2 else img[..., :3] @ np.array([0.2126, 0.7152, 0.0722])[: min(3, img.shape[-1])]
@@ -140,7 +155,15 @@ def light_from_chrome_ball(image: np.ndarray, circle: tuple[float, float, float]
     ys, xs = np.mgrid[0:h, 0:w]
     u = (xs + 0.5 - cx) / r
     v = -(ys + 0.5 - cy) / r
-    inside = u * u + v * v <= inner * inner
+    if camera is None:
+        inside = u * u + v * v <= inner * inner
+    else:  # the outline is the ellipse of the sphere's tangent cone: inside = within inner·α of its axis
+        ox, oy = (float(c) for c in origin)
+        if not np.all(np.isfinite([ox, oy])):
+            raise QcusdError(f"crop origin {ox:g},{oy:g}: expected finite plate pixel coordinates")
+        axis, alpha = ball_cone((cx + ox, cy + oy, r), camera)
+        cosines = camera.ray(xs + 0.5 + ox, ys + 0.5 + oy) @ axis
+        inside = cosines >= np.cos(inner * alpha)
     if not inside.any():
         raise QcusdError(f"ball circle {cx:g},{cy:g},{r:g}: no pixel of the {w}x{h} crop inside it")
     vals = np.where(inside, np.nan_to_num(lum, nan=-np.inf), -np.inf)
@@ -156,7 +179,6 @@ def light_from_chrome_ball(image: np.ndarray, circle: tuple[float, float, float]
     if rr > 1.0:
         nu, nv, rr = nu / np.sqrt(rr), nv / np.sqrt(rr), 1.0
     if camera is not None:
-        ox, oy = (float(v) for v in origin)
         n, e = perspective_ball_normal((hx + ox, hy + oy), (cx + ox, cy + oy, r), camera)
         return ChromeBallLight(reflect_view(n, e), (hx, hy), n, peak, "perspective")
     n = np.array([nu, nv, np.sqrt(max(0.0, 1.0 - rr))])

@@ -113,6 +113,8 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
             origin = crop_origin
             if origin is None and img.shape[:2] == (camera.height, camera.width):
                 origin = (0.0, 0.0)  # the plate itself (or a same-size frame of it)
+            elif origin == "none":  # a ball photographed head-on, whatever the image's size
+                origin = None
             pinhole = None
             if origin is not None and camera.projection == "perspective":
                 pinhole = Pinhole(camera.fx, camera.fy, camera.cx, camera.cy)

@@ -75,9 +75,10 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
     bit i), the median over its pixels of plate / (the mean of the fully lit pixels of the region
     within ``radius`` px), per channel. The local lit reference keeps a light's fall-off and slow
     shading changes out of the ratio (default radius: a quarter of the plate's smaller side).
-    Pixels within ``erode`` px of a mask edge (penumbrae, JPEG ringing) are left out; a
-    combination with fewer than ``min_pixels`` pixels (with a lit neighbourhood) is absent.
-    ``masks[i]`` None means light i lights the whole plate.
+    Pixels within ``erode`` px of a mask edge (penumbrae, JPEG ringing) and non-finite pixels
+    are left out, as are pixels with fewer than ``min_pixels`` lit pixels around them; a
+    combination with fewer than ``min_pixels`` pixels, or whose ratio is not finite (a black
+    lit reference), is absent. ``masks[i]`` None means light i lights the whole plate.
 
     Returns {combination index: (ratio (3,), pixel count)}. The region is assumed to be one
     material, as the book's shadow models are.
@@ -94,10 +95,12 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
             m = np.asarray(m)
             states.append((_erode(m >= 1.0 - threshold, erode), _erode(m <= threshold, erode)))
     rgb = dec(plate[..., :3])
+    finite = np.all(np.isfinite(rgb), axis=-1)
+    rgb = np.where(finite[..., None], rgb, 0.0)
     full = (1 << n) - 1
 
     def select(idx):
-        sel = region.copy()
+        sel = region & finite
         for i in range(n):
             sel &= states[i][0] if idx >> i & 1 else states[i][1]
         return sel
@@ -110,11 +113,13 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
         local_lit = _box_sum(np.where(lit[..., None], rgb, 0.0), r) / weight[..., None]
     out = {}
     for idx in range(full):
-        sel = select(idx) & (weight > 0)
+        sel = select(idx) & (weight >= min_pixels - 0.5)
         count = int(sel.sum())
         if count >= min_pixels:
             with np.errstate(divide="ignore", invalid="ignore"):
-                out[idx] = (np.median(rgb[sel] / local_lit[sel], axis=0), count)
+                ratio = np.median(rgb[sel] / local_lit[sel], axis=0)
+            if np.all(np.isfinite(ratio)):
+                out[idx] = (ratio, count)
     return out
 
 

@@ -100,12 +100,19 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     regions = []
     for sm in shot.shadow_models:
         regions.append(sm.region > 0.5 if sm.region is not None else np.ones(shape, bool))
-    caustic_free = None
+    # (b) divides by the plate the composite was made on: with caustics (Ch. 17), the plate
+    # with the caustics the new shadow removes taken out; the real shadows are measured on the
+    # caustic-free plate (the caustic brightens them)
+    caustic_free, base = None, plate
     if shot.plate.caustic_free_path:
+        from qcusd.composite.caustics import apply_caustics
         from qcusd.imageio import read_image
 
         caustic_free = read_image(shot.plate.caustic_free_path, channels=3)
-    ratios = shadow_ratios(comp, plate, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
+        i = shot.plate.caustic_light_index
+        vis = shadow[i] if 0 <= i < shadow.shape[0] else np.ones(shape, np.float32)
+        base = result.plate if result is not None else apply_caustics(plate, caustic_free, vis)
+    ratios = shadow_ratios(comp, base, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
                            lambda k: regions[k], decode=decode, shadow_plate=caustic_free)
     mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a)
 
