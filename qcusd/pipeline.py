@@ -70,7 +70,7 @@ class ShotContext:
         from .proxy import build_gbuffer, build_proxy_mesh
 
         t0 = _time.perf_counter()
-        self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies)
+        self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies, lights=shot.indexed_lights)
         self.proxy_mesh: ProxyMesh = build_proxy_mesh(self.gbuffer)
         t1 = _time.perf_counter()
         from .backend import mitsuba

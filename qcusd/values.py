@@ -168,8 +168,10 @@ class ProxySpec:
     holdout: bool = True
     shadow_model: int = -1  # index into Shot.shadow_models, -1 = the region/default model
     # normal maps only: where p_S is — "plane" (Ch. 7.2, p_S = (i, j, 0): the plane through
-    # to_world's translation perpendicular to the camera axis) or "poisson" (that plane plus the
-    # height from the normals by a Poisson solve inside the mask, Ch. 6.5.3)
+    # to_world's translation perpendicular to the camera axis), "poisson" (that plane plus the
+    # height from the normals by a Poisson solve inside the mask, Ch. 6.5.3) or "lightPath"
+    # (the plane, plus for each light's shadows the height integrated along the line to that
+    # light, Ch. 7.1: GBuffer.light_positions)
     normal_positions: str = "plane"
 
 
@@ -200,6 +202,10 @@ class GBuffer:
     # what the refraction receivers hide: the G-buffer of the other proxies (same proxy ids),
     # for the refracted rays that continue behind the glass (None without refraction receivers)
     behind: "GBuffer | None" = None
+    # (n_lights, H, W, 3) world positions for each shadow-casting light's shadow rays (index
+    # order), where "lightPath" normal maps give each light its own height (Ch. 7.1); equal to
+    # ``position`` elsewhere. None when no proxy needs it.
+    light_positions: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -25,10 +25,15 @@ class Candidates:
         g = gbuffer
         rec, amb = g.shadow_receivers, g.ambient_receivers
         if cull:
-            self._light_cones = [m.direction_cone(g.position[rec], g.rho[rec]) for m in lights.models]
-            self._shadow_tiles = Tiles(rec, camera.width, g.position[rec], g.rho[rec])
-            self._tile_light_cones = [m.direction_cone(self._shadow_tiles.center, self._shadow_tiles.radius)
-                                      for m in lights.models]
+            # each light's shadow rays start at its own positions (they differ only on Ch. 7.1
+            # "lightPath" normal maps)
+            pos = [g.shadow_position(i)[rec] for i in range(lights.count)]
+            self._light_cones = [m.direction_cone(p, g.rho[rec]) for m, p in zip(lights.models, pos)]
+            shared = Tiles(rec, camera.width, g.position[rec], g.rho[rec])
+            self._shadow_tiles = [shared if g.light_position is None else Tiles(rec, camera.width, p, g.rho[rec])
+                                  for p in pos]
+            self._tile_light_cones = [m.direction_cone(t.center, t.radius)
+                                      for m, t in zip(lights.models, self._shadow_tiles)]
             self._ao_tiles = Tiles(amb, camera.width, g.position[amb], g.rho[amb])
         self._pixel_cones = None
         self._pixel_tiles = None
@@ -39,12 +44,12 @@ class Candidates:
         pix, lit = [], []
         for i in range(self.lights.count):
             if self.cull:
-                t = self._shadow_tiles
+                t = self._shadow_tiles[i]
                 axis, half = self._tile_light_cones[i]
                 sub = t.members(cone_may_hit_sphere(t.center, axis, half, casters.center,
                                                     casters.radius + t.radius))
                 axis, half = self._light_cones[i]
-                sub = sub[cone_may_hit_sphere(g.position[rec[sub]], axis[sub], half[sub],
+                sub = sub[cone_may_hit_sphere(g.shadow_position(i)[rec[sub]], axis[sub], half[sub],
                                               casters.center, casters.radius + g.rho[rec[sub]])]
                 sel = rec[sub]
             else:

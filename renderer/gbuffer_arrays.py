@@ -40,7 +40,17 @@ class GBufferArrays:
         self.holdout_depth = np.where(hold & np.isfinite(depth), depth, np.inf).astype(np.float32)
         cov = np.nan_to_num(np.asarray(gbuffer.coverage, dtype=np.float64).reshape(-1), nan=0.0)
         self.holdout_coverage = np.clip(cov, 0.0, 1.0).astype(np.float32)
+        # Ch. 7.1 ("lightPath" normal maps): light k's shadow rays start at light_position[k]
+        self.light_position = None
+        if gbuffer.light_positions is not None:
+            lp = np.asarray(gbuffer.light_positions, dtype=np.float64).reshape(-1, h * w, 3)
+            ok = self.valid[None, :] & np.all(np.isfinite(lp), axis=-1)
+            self.light_position = np.where(ok[..., None], lp, self.position[None])
         self._dr = None
+
+    def shadow_position(self, light: int) -> np.ndarray:
+        """(H·W, 3) where light ``light``'s shadow rays start (``position`` unless Ch. 7.1)."""
+        return self.position if self.light_position is None else self.light_position[light]
 
     def dr(self) -> dict:
         """The Dr.Jit copies (flat Float buffers; gather with mi.Point3f / mi.Float)."""
@@ -54,5 +64,7 @@ class GBufferArrays:
                 "holdout_depth": f(self.holdout_depth),
                 "holdout_coverage": f(self.holdout_coverage),
             }
+            if self.light_position is not None:  # gathered at light·H·W + pixel
+                self._dr["light_position"] = f(self.light_position)
             dr.eval(*self._dr.values())
         return self._dr

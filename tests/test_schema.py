@@ -32,7 +32,7 @@ EXPECTED = {
         "qc:depthOffset": ("float", 0.0, None),
         "qc:perspectiveDepth": ("bool", False, None),
         "qc:thicknessInBlue": ("bool", False, None),
-        "qc:normalPositions": ("token", "plane", ["plane", "poisson"]),
+        "qc:normalPositions": ("token", "plane", ["plane", "poisson", "lightPath"]),
     },
     "QcProxyAPI": {
         "qc:proxy:mask": ("asset", None, None),

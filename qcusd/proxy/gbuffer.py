@@ -7,6 +7,8 @@ view depth); exact ties go to the earlier proxy in the list.
 Fields where no proxy wins (proxy_id −1): position/normal NaN, depth +inf, coverage 0,
 receives 0, ior 1, thickness 0, thickness_scale 0, reflectance 0, roughness 0, holdout False.
 ``view`` is the unit eye vector E of every pixel's ray (Camera.view_vectors on that ray).
+``light_positions`` (only with a "lightPath" normal map and the lights given) is ``position``
+per shadow-casting light, with the normal map's pixels at that light's Ch. 7.1 height.
 """
 
 from __future__ import annotations
@@ -15,27 +17,31 @@ import numpy as np
 
 from ..values import Camera, GBuffer, ProxySpec, Receives
 from .discontinuity import DEFAULT_MAX_SLOPE
-from .rays import plate_rays
+from .lightpath import light_image_directions, light_path_height
+from .rays import plate_rays, view_depth
 from .surface import proxy_surface
 
 __all__ = ["build_gbuffer"]
 
 
-def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *,
+def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
                   max_slope: float = DEFAULT_MAX_SLOPE) -> GBuffer:
     """The plate-aligned G-buffer of ``proxies`` seen by ``camera`` (float32 images).
 
     ``max_slope`` is the depth-discontinuity threshold used for depth-map normals
     (:mod:`qcusd.proxy.discontinuity`). When some proxy receives refraction, ``behind`` is the
     G-buffer of the others (what the glass hides; the refracted rays continue into it).
+    ``lights``: the shadow-casting LightSpecs in index order; with a "lightPath" normal map
+    among the proxies, ``light_positions`` holds each light's shading positions (Ch. 7.1).
     """
-    g = _build(camera, proxies, max_slope, skip_refraction=False)
+    g = _build(camera, proxies, max_slope, skip_refraction=False, lights=lights)
     if any(int(p.receives) & int(Receives.REFRACTION) for p in proxies):
         g.behind = _build(camera, proxies, max_slope, skip_refraction=True)
     return g
 
 
-def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refraction: bool) -> GBuffer:
+def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refraction: bool,
+           lights=None) -> GBuffer:
     rays = plate_rays(camera)
     h, w = rays.shape
     position = np.full((h, w, 3), np.nan, np.float32)
@@ -46,10 +52,13 @@ def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refr
     proxy_id = np.full((h, w), -1, np.int32)
     best_layer = np.full((h, w), np.iinfo(np.int64).min, np.int64)
 
+    light_path = {}  # proxy index → its surface, for the per-light heights
     for i, spec in enumerate(proxies):
         if skip_refraction and int(spec.receives) & int(Receives.REFRACTION):
             continue
         s = proxy_surface(rays, spec, max_slope=max_slope)
+        if s.map_region is not None:
+            light_path[i] = s
         layer = int(spec.layer)
         win = s.hit & (s.coverage > 0) & ((layer > best_layer) | ((layer == best_layer) & (s.depth < depth)))
         if not win.any():
@@ -67,6 +76,20 @@ def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refr
         table = np.asarray([none] + list(values), dtype=dtype)
         return table[proxy_id + 1]
 
+    light_positions = None
+    if light_path and lights:
+        light_positions = np.repeat(position[None], len(lights), axis=0)
+        for i, s in light_path.items():
+            won = proxy_id == i
+            for k, light in enumerate(lights):
+                toward = light_image_directions(camera, s.position, light)
+                z = light_path_height(s.map_normals, s.map_region, toward, pixel_size=s.pixel_size)
+                # p_S moved toward the viewer by z′ along its pixel ray (as the Poisson heights)
+                t = rays.t_of_depth(view_depth(camera, np.where(s.hit[..., None], s.position, 0.0)) - z)
+                p = rays.point_at(np.where(s.hit & np.isfinite(z), t, np.nan))
+                sel = won & np.all(np.isfinite(p), axis=-1)
+                light_positions[k][sel] = p[sel]
+
     return GBuffer(
         position=position,
         normal=normal,
@@ -81,4 +104,5 @@ def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refr
         reflectance=per_proxy([p.reflectance for p in proxies], 0.0, np.float32),
         roughness=per_proxy([p.roughness for p in proxies], 0.0, np.float32),
         holdout=per_proxy([bool(p.holdout) for p in proxies], False, bool),
+        light_positions=light_positions,
     )

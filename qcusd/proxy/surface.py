@@ -27,9 +27,11 @@ from .normalmap import camera_to_world_normals, normal_map_positions, poisson_he
 from .rays import PlateRays, view_depth
 from .trimesh import intersect_triangles
 
-__all__ = ["ProxySurface", "proxy_surface", "PROXY_KINDS"]
+__all__ = ["NORMAL_POSITIONS", "ProxySurface", "proxy_surface", "PROXY_KINDS"]
 
 PROXY_KINDS = GPRIM_KINDS + ("mesh", "depth", "normal")
+#: where a normal map's surface points lie (ProxySpec.normal_positions, qc:normalPositions)
+NORMAL_POSITIONS = ("plane", "poisson", "lightPath")
 
 
 @dataclass
@@ -40,6 +42,11 @@ class ProxySurface:
     ``position`` world point, ``normal`` unit world normal facing the eye, ``depth`` view depth,
     ``coverage`` the mask value (1 without a mask), ``thickness`` c ∈ [0, 1]. Elsewhere
     position/normal are NaN, depth +inf, coverage and thickness 0.
+
+    A normal map with ``normal_positions = "lightPath"`` (Ch. 7.1) also keeps what its per-light
+    heights are made from: ``map_normals`` (H, W, 3) camera space, ``map_region`` (H, W) bool
+    (the shape) and ``pixel_size`` (the world size of a pixel on its plane); ``position`` is
+    then its plane (Ch. 7.2, what reflections and the ambient pass use).
     """
 
     hit: np.ndarray
@@ -48,6 +55,9 @@ class ProxySurface:
     depth: np.ndarray
     coverage: np.ndarray
     thickness: np.ndarray
+    map_normals: np.ndarray | None = None
+    map_region: np.ndarray | None = None
+    pixel_size: float = 1.0
 
 
 def _plate_image(spec: ProxySpec, name: str, a, shape, channels=None) -> np.ndarray:
@@ -82,6 +92,8 @@ def proxy_surface(rays: PlateRays, spec: ProxySpec, *,
     mask = _mask(spec, shape)
     kind = spec.kind
     c_from_normal = True
+    map_normals = map_region = None
+    map_pixel = 1.0
     if kind in GPRIM_KINDS or kind == "mesh":
         # only the rays the mask covers (all of them without a mask) are traced
         sel = (mask > 0) if mask is not None else np.ones(shape, bool)
@@ -122,20 +134,25 @@ def proxy_surface(rays: PlateRays, spec: ProxySpec, *,
         position = normal_map_positions(rays, anchor)
         hit &= np.all(np.isfinite(position), axis=-1)
         mode = getattr(spec, "normal_positions", "plane")
-        if mode == "poisson":
-            # Ch. 6.5.3: p_S moved toward the viewer by the Poisson height of the normals (h = 0
-            # at the mask's edge), in world units: pixel size at the plane's depth
+        if mode not in NORMAL_POSITIONS:
+            raise ShotError(f"proxy {spec.path}: normal_positions must be one of {NORMAL_POSITIONS}, got {mode!r}")
+        if mode != "plane":
+            # heights are in world units: the pixel size at the plane's depth
             region = hit & ((mask > 0.5) if mask is not None else True)
             depth0 = view_depth(cam, np.where(hit[..., None], position, 0.0))
             if cam.projection == "perspective":
                 pix = float(np.median(depth0[region])) / float(cam.fx) if region.any() else 1.0
             else:
                 pix = 1.0 / float(cam.fx)
+        if mode == "poisson":
+            # Ch. 6.5.3: p_S moved toward the viewer by the Poisson height of the normals (h = 0
+            # at the mask's edge)
             height = poisson_height(n_cam, region, pixel_size=pix)
             t = rays.t_of_depth(depth0 - height)
             position = rays.point_at(np.where(hit, t, np.nan))
-        elif mode != "plane":
-            raise ShotError(f"proxy {spec.path}: normal_positions must be 'plane' or 'poisson', got {mode!r}")
+        elif mode == "lightPath":
+            # Ch. 7.1: one height per light, made by qcusd.proxy.gbuffer from these
+            map_normals, map_region, map_pixel = n_cam, region, pix
         normal = camera_to_world_normals(cam, n_cam)
         # a normal map's normal faces the viewer by construction (n_z ≥ 0); under a pinhole a
         # grazing one may lean slightly away from the per-pixel E: remove that component
@@ -166,4 +183,4 @@ def proxy_surface(rays: PlateRays, spec: ProxySpec, *,
         # viewer, c = N·E
         thickness = np.clip(np.nan_to_num(dot(normal, eye)), 0.0, 1.0)
     thickness = np.where(hit, thickness, 0.0)
-    return ProxySurface(hit, position, normal, depth, coverage, thickness)
+    return ProxySurface(hit, position, normal, depth, coverage, thickness, map_normals, map_region, map_pixel)
