@@ -156,3 +156,20 @@ def test_a_shadow_across_a_normal_map_bump_lands_where_the_real_bump_has_it(tmp_
 
     assert iou(light_path, truth) > 0.85, iou(light_path, truth)
     assert iou(flat, truth) < iou(light_path, truth) - 0.2  # heights of 0: the shadow in the wrong place
+
+
+def test_per_light_positions_cull_exactly(tmp_path):
+    """With each light's own shadow-ray origins, the culled render still equals the unculled one
+    bit for bit (the culling bounds use the same per-light positions)."""
+    from qcusd.renderer import FrameRenderer
+
+    shot = open_shot(_bump_shot(str(tmp_path), "lightPath"))
+    ctx = ShotContext(shot, spp=1)
+    assert ctx.gbuffer.light_positions is not None and ctx.gbuffer.light_positions.shape[0] == 1
+    meshes = shot.cg_meshes(1.0)
+    ranges = [m.illumination_range for m in shot.materials]
+    args = (shot.camera, ctx.gbuffer, ctx.proxy_mesh, shot.lights, ctx.settings)
+    culled = FrameRenderer(*args, cull=True).render(meshes, ranges, 3)
+    full = FrameRenderer(*args, cull=False).render(meshes, ranges, 3)
+    assert np.array_equal(culled.shadow, full.shadow) and (culled.shadow < 0.5).any()
+    assert culled.stats["shadow_pixels"] < full.stats["shadow_pixels"]
