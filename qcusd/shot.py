@@ -469,6 +469,20 @@ class _Reader:
                              ("distant" if type_name in DISTANT_TYPES else "sphere"))
             spec.shadow_mask = self._image(api.GetShadowMaskAttr(), prim, what="shadow mask")
             spec.dropoff = bool(self._value(api.GetDropoffAttr(), False))
+            form = str(self._value(api.GetDropoffFormAttr(), qc.DROPOFF_FORM_EXACT))
+            if form not in qc.DROPOFF_FORMS:
+                self.problems.add(prim.GetPath(), api.GetDropoffFormAttr().GetName(),
+                                  f"{form!r} (expected one of {', '.join(qc.DROPOFF_FORMS)})")
+                form = qc.DROPOFF_FORM_EXACT
+            spec.dropoff_form = form
+            ref_attr = api.GetDropoffReferenceAttr()
+            if ref_attr and ref_attr.HasAuthoredValue():
+                ref = np.asarray(self._value(ref_attr, (np.nan,) * 3), np.float64)
+                if not np.all(np.isfinite(ref)):
+                    self.problems.add(prim.GetPath(), ref_attr.GetName(),
+                                      f"{ref.tolist()} (expected a finite world point)")
+                else:
+                    spec.dropoff_reference = ref
             if spec.kind == "dome":
                 n = np.asarray(self._value(api.GetGroundNormalAttr(), (0, 1, 0)), dtype=np.float64)
                 if not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:

@@ -254,6 +254,9 @@ class LightSpec:
     ground_normal: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
     shadow_mask: np.ndarray | None = None
     dropoff: bool = False
+    #: Ch. 12.1 drop-off: "exact" or "ldr", and the world point where the factor is 1 (None: T/T_max)
+    dropoff_form: str = "exact"
+    dropoff_reference: np.ndarray | None = None
 
 
 @dataclass

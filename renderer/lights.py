@@ -305,7 +305,8 @@ def shot_lights(lights: list[LightSpec], *, ground_offset: float | None = None,
     index (which must be 0…n−1); the first "dome" light gives n_G (default (0, 1, 0)).
     ``ground_offset``/``dropoff_form``/``dropoff_reference``: the drop-off's receiving plane
     n_G·x = g (None = through the shading point), form and reference point, passed to every
-    LightModel."""
+    LightModel — except where a light has its own (``LightSpec.dropoff_form`` other than "exact",
+    ``LightSpec.dropoff_reference``: qc:light:dropoffForm/dropoffReference)."""
     casting = [l for l in lights if l.kind in ("distant", "sphere") and l.index >= 0]
     casting.sort(key=lambda l: l.index)
     indices = [l.index for l in casting]
@@ -319,6 +320,15 @@ def shot_lights(lights: list[LightSpec], *, ground_offset: float | None = None,
     n_g = np.array([0.0, 1.0, 0.0])
     if domes:
         n_g = _unit(domes[0].ground_normal, f"light {domes[0].path!r}: LightSpec.ground_normal")
+    # a light's own drop-off form and reference point (qc:light:dropoffForm/Reference) win
     return ShotLights(tuple(LightModel(l, ground_normal=n_g, ground_offset=ground_offset,
-                                       dropoff_form=dropoff_form, dropoff_reference=dropoff_reference)
+                                       dropoff_form=_own(l, "dropoff_form", "exact", dropoff_form),
+                                       dropoff_reference=_own(l, "dropoff_reference", None, dropoff_reference))
                             for l in casting), n_g)
+
+
+def _own(spec: LightSpec, name: str, unset, default):
+    value = getattr(spec, name, unset)
+    if value is None or (isinstance(value, str) and value == unset):
+        return default
+    return value

@@ -132,3 +132,48 @@ def test_shot_lights_pass_the_dropoff_settings():
     m = lights.models[0]
     assert m.ground_offset == 0.0 and m.dropoff_form == "ldr"
     assert m.dropoff_factor_np(ref[None])[0] == pytest.approx(1.0)
+
+
+def test_a_lights_own_dropoff_form_and_reference_win():
+    ref = np.array([LAMP[0] + 30.0, LAMP[1], 0.0])
+    sky = LightSpec("/sky", "dome", ground_normal=np.array([0.0, 0.0, 1.0]))
+    own = lamp(dropoff_form="ldr", dropoff_reference=ref)
+    m = shot_lights([own, sky]).models[0]
+    assert m.dropoff_form == "ldr" and m.dropoff_factor_np(ref[None])[0] == pytest.approx(1.0)
+    foot = np.array([[LAMP[0], LAMP[1], 0.0]])
+    assert m.dropoff_factor_np(foot)[0] == pytest.approx(1.0 / (30.0 / 60.0) ** 3)  # (d/(d+r))³ at ref: 1/8
+
+
+def test_dropoff_attributes_from_the_shot(tmp_path):
+    """qc:light:dropoffReference / dropoffForm on a SphereLight reach the renderer; a bad form or
+    a non-finite point is a one-line problem naming the attribute."""
+    from pxr import Gf, UsdGeom, UsdLux
+    from shotkit import edit, make_shot
+
+    from qcusd import schema as qc
+    from qcusd.shot import read_shot
+
+    shot = make_shot(str(tmp_path))
+    stage = edit(shot)
+    lamp_prim = UsdLux.SphereLight.Define(stage, "/Shot/Lights/Lamp")
+    UsdGeom.XformCommonAPI(lamp_prim.GetPrim()).SetTranslate(Gf.Vec3d(*LAMP))
+    api = qc.LightAPI.Apply(lamp_prim.GetPrim())
+    api.CreateIndexAttr(1)
+    api.CreateDropoffAttr(True)
+    api.CreateDropoffFormAttr("ldr")
+    api.CreateDropoffReferenceAttr(Gf.Vec3f(37.0, -5.0, 0.0))
+    stage.GetRootLayer().Save()
+    s = read_shot(shot)
+    assert s.problems.items == []
+    spec = next(l for l in s.lights if l.path == "/Shot/Lights/Lamp")
+    assert spec.dropoff and spec.dropoff_form == "ldr" and np.allclose(spec.dropoff_reference, [37, -5, 0])
+    m = shot_lights(s.lights).models[1]
+    assert m.dropoff_factor_np(np.array([[37.0, -5.0, 0.0]]))[0] == pytest.approx(1.0)
+
+    api.GetDropoffFormAttr().Set("cubic")
+    api.GetDropoffReferenceAttr().Set(Gf.Vec3f(float("nan"), 0, 0))
+    stage.GetRootLayer().Save()
+    items = [str(p) for p in read_shot(shot).problems.items]
+    assert any(i.startswith("</Shot/Lights/Lamp>.qc:light:dropoffForm: 'cubic' (expected one of exact, ldr)")
+               for i in items), items
+    assert any(i.startswith("</Shot/Lights/Lamp>.qc:light:dropoffReference:") and "finite" in i for i in items)

@@ -55,6 +55,8 @@ EXPECTED = {
         "qc:light:focal": ("float", None, None),
         "qc:light:groundNormal": ("vector3f", Gf.Vec3f(0, 1, 0), None),
         "qc:light:dropoff": ("bool", False, None),
+        "qc:light:dropoffReference": ("point3f", None, None),
+        "qc:light:dropoffForm": ("token", "exact", ["exact", "ldr"]),
     },
     "QcShadowModel": {
         "qc:lights": (REL, None, None),
@@ -110,7 +112,8 @@ EXPECTED_METHODS = {
                    "GetIorAttr", "GetThicknessAttr", "GetReflectanceAttr", "GetRoughnessAttr",
                    "GetTranslucencyMaskAttr", "GetHoldoutAttr", "GetShadowModelRel"],
     "QcLightAPI": ["GetIndexAttr", "GetShadowMaskAttr", "GetCorrespondencesAttr",
-                   "GetFocalAttr", "GetGroundNormalAttr", "GetDropoffAttr"],
+                   "GetFocalAttr", "GetGroundNormalAttr", "GetDropoffAttr", "GetDropoffReferenceAttr",
+                   "GetDropoffFormAttr"],
     "QcShadowModel": ["GetLightsRel", "GetColorsAttr", "GetPixelsAttr", "GetKernelAttr",
                       "GetAmbientColorAttr", "GetAmbientPixelAttr", "GetRegionAttr"],
     "QcBarycentricMaterialAPI": ["GetModelAttr", "GetC00Attr", "GetC01Attr", "GetC10Attr",
@@ -466,6 +469,7 @@ def _sample_values():
         "color3f": Gf.Vec3f(0.1, 0.2, 0.3),
         "color3f[]": Vt.Vec3fArray([Gf.Vec3f(0.5, 0.25, 0.125)] * 4),
         "vector3f": Gf.Vec3f(0, 0, 1),
+        "point3f": Gf.Vec3f(1.5, -2, 3),
     }
 
 
@@ -606,6 +610,7 @@ def _strategy(type_str, tokens):
         "color3f": vec3f,
         "color3f[]": st.lists(vec3f, max_size=5).map(Vt.Vec3fArray),
         "vector3f": vec3f,
+        "point3f": vec3f,
     }[type_str]
 
 
