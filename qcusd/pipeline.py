@@ -143,6 +143,10 @@ def frame_layers(result: FrameResult, gbuffer: GBuffer) -> dict[str, np.ndarray]
     for i in range(a.shadow.shape[0]):
         layers[f"shadow.L{i}"] = a.shadow[i]
     layers["ao.A"] = a.ao
+    if a.shadow_under is not None:  # anti-aliased mask edges: the proxy under the winner
+        for i in range(a.shadow_under.shape[0]):
+            layers[f"shadowUnder.L{i}"] = a.shadow_under[i]
+        layers["aoUnder.A"] = a.ao_under
     for name, img in (("refl", a.refl), ("refr", a.refr)):
         if img is not None:
             for c, ch in enumerate("RGBA"):

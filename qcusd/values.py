@@ -206,6 +206,9 @@ class GBuffer:
     # order), where "lightPath" normal maps give each light its own height (Ch. 7.1); equal to
     # ``position`` elsewhere. None when no proxy needs it.
     light_positions: np.ndarray | None = None
+    # what the winner partly covers at its anti-aliased mask edges (coverage < 1): the G-buffer
+    # of the best other proxy there (proxy id −1 elsewhere); None when there is no such pixel
+    under: "GBuffer | None" = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -377,4 +380,8 @@ class AOVs:
     thickness: np.ndarray | None = None
     refl_hits: SecondaryHits | None = None
     refr_hits: SecondaryHits | None = None
+    # the G-buffer's under layer (anti-aliased mask edges): its shadow (n, H, W) and ambient
+    # visibility (H, W); None without one
+    shadow_under: np.ndarray | None = None
+    ao_under: np.ndarray | None = None
     stats: dict = field(default_factory=dict)  # timings and ray counts, for benchmarks

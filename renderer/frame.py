@@ -29,7 +29,16 @@ from .candidates import Candidates
 from .gbuffer_arrays import GBufferArrays
 from .lights import shot_lights
 from .object_pass import trace_object
-from .rng import PASS_AO, PASS_OBJECT, PASS_REFLECT, PASS_REFRACT, PASS_SHADOW, stream_key
+from .rng import (
+    PASS_AO,
+    PASS_AO_UNDER,
+    PASS_OBJECT,
+    PASS_REFLECT,
+    PASS_REFRACT,
+    PASS_SHADOW,
+    PASS_SHADOW_UNDER,
+    stream_key,
+)
 from .secondary_pass import SecondaryPass
 from .scenes import CGScenes, FrameGeometry, ProxyScene
 from .shadow_pass import ShadowKernel
@@ -91,6 +100,11 @@ class FrameRenderer:
         self.proxy = ProxyScene(proxy_mesh)
         self.cg = CGScenes()
         self.candidates = Candidates(camera, self.gbuffer, self.lights, self.cull)
+        # the under layer at anti-aliased mask edges gets its own shadow and ambient passes
+        self.under = self.under_candidates = None
+        if gbuffer.under is not None:
+            self.under = GBufferArrays(gbuffer.under)
+            self.under_candidates = Candidates(camera, self.under, self.lights, self.cull)
         self._shadow_kernel = ShadowKernel(self.lights)
         ao_per_sample = -(-settings.ao_samples // settings.spp) if settings.ao_samples > 0 else 0
         self.integrator = mi.load_dict({"type": "qc_aov", "ao_samples": int(ao_per_sample)})
@@ -144,6 +158,12 @@ class FrameRenderer:
 
         shadow = self._shadow(geo, frame_seed, stats)
         ao = self._ao(geo, ao_radius, frame_seed, stats)
+        shadow_under = ao_under = None
+        if self.under is not None:
+            shadow_under = self._shadow(geo, frame_seed, stats, self.under, self.under_candidates,
+                                        PASS_SHADOW_UNDER, "shadow_under").reshape(n, h, w)
+            ao_under = self._ao(geo, ao_radius, frame_seed, stats, self.under, self.under_candidates,
+                                PASS_AO_UNDER, "ao_under").reshape(h, w)
         obj = self._object(geo, shape_range, ao_radius, frame_seed, stats)
         refl = self._secondary("reflection", PASS_REFLECT, geo, shape_range, ao_radius, frame_seed, stats)
         refr = self._secondary("refraction", PASS_REFRACT, geo, shape_range, ao_radius, frame_seed, stats)
@@ -151,44 +171,52 @@ class FrameRenderer:
         total = time.perf_counter() - t_frame
         stats["total_seconds"] = total
         stats["rays"] = (stats["shadow_rays"] + stats["ao_rays"] + stats["object_rays"]
-                         + stats["reflection_rays"] + stats["refraction_rays"])
+                         + stats["reflection_rays"] + stats["refraction_rays"]
+                         + stats.get("shadow_under_rays", 0) + stats.get("ao_under_rays", 0))
         stats["rays_per_s"] = stats["rays"] / total if total > 0 else 0.0
         return AOVs(shadow=shadow.reshape(n, h, w), ao=ao.reshape(h, w),
                     obj_alpha=obj["alpha"].reshape(h, w), obj_depth=obj["depth"].reshape(h, w),
                     obj_material=obj["material"].reshape(h, w), objlight=obj["objlight"].reshape(n, h, w),
                     objlight_a=obj["objlight_a"].reshape(h, w), refl_hits=refl, refr_hits=refr,
-                    fresnel=self.secondary.fresnel, thickness=self.secondary.thickness, stats=stats)
+                    fresnel=self.secondary.fresnel, thickness=self.secondary.thickness,
+                    shadow_under=shadow_under, ao_under=ao_under, stats=stats)
 
     # ------------------------------------------------------------------ the passes
 
-    def _shadow(self, geo: FrameGeometry, frame_seed: int, stats: dict) -> np.ndarray:
+    def _shadow(self, geo: FrameGeometry, frame_seed: int, stats: dict, arrays=None, candidates=None,
+                pass_id: int = PASS_SHADOW, name: str = "shadow") -> np.ndarray:
         t0 = time.perf_counter()
         s = self.settings
-        shadow = np.ones((self.lights.count, self.gbuffer.height * self.gbuffer.width), np.float32)
+        arrays = self.gbuffer if arrays is None else arrays
+        candidates = self.candidates if candidates is None else candidates
+        shadow = np.ones((self.lights.count, arrays.height * arrays.width), np.float32)
         pix = np.zeros(0, np.int64)
         if self.lights.count and s.shadow_samples > 0 and geo.scene_casters is not None:
-            pix, lit = self.candidates.shadow_pairs(geo.bounds_casters)
+            pix, lit = candidates.shadow_pairs(geo.bounds_casters)
             if len(pix):
                 shadow[lit, pix] = self._shadow_kernel.trace(
-                    geo.scene_casters, s.shadow_samples, stream_key(s.seed, frame_seed, PASS_SHADOW),
-                    self.gbuffer.dr(), pix, lit)
-        stats["shadow_pixels"] = int(len(np.unique(pix)))
-        stats["shadow_pairs"] = int(len(pix))
-        self._stat(stats, "shadow", time.perf_counter() - t0, s.shadow_samples * len(pix))
+                    geo.scene_casters, s.shadow_samples, stream_key(s.seed, frame_seed, pass_id),
+                    arrays.dr(), pix, lit)
+        stats[f"{name}_pixels"] = int(len(np.unique(pix)))
+        stats[f"{name}_pairs"] = int(len(pix))
+        self._stat(stats, name, time.perf_counter() - t0, s.shadow_samples * len(pix))
         return shadow
 
-    def _ao(self, geo: FrameGeometry, radius: float, frame_seed: int, stats: dict) -> np.ndarray:
+    def _ao(self, geo: FrameGeometry, radius: float, frame_seed: int, stats: dict, arrays=None, candidates=None,
+            pass_id: int = PASS_AO, name: str = "ao") -> np.ndarray:
         t0 = time.perf_counter()
         s = self.settings
-        ao = np.ones(self.gbuffer.height * self.gbuffer.width, np.float32)
+        arrays = self.gbuffer if arrays is None else arrays
+        candidates = self.candidates if candidates is None else candidates
+        ao = np.ones(arrays.height * arrays.width, np.float32)
         sel = np.zeros(0, np.int64)
         if s.ao_samples > 0 and geo.scene_casters is not None and radius > 0:
-            sel = self.candidates.ao_pixels(geo.bounds_casters, radius)
+            sel = candidates.ao_pixels(geo.bounds_casters, radius)
             if len(sel):
                 ao[sel] = trace_ao(geo.scene_casters, s.ao_samples, radius,
-                                   stream_key(s.seed, frame_seed, PASS_AO), self.gbuffer.dr(), sel)
-        stats["ao_pixels"] = int(len(sel))
-        self._stat(stats, "ao", time.perf_counter() - t0, s.ao_samples * len(sel))
+                                   stream_key(s.seed, frame_seed, pass_id), arrays.dr(), sel)
+        stats[f"{name}_pixels"] = int(len(sel))
+        self._stat(stats, name, time.perf_counter() - t0, s.ao_samples * len(sel))
         return ao
 
     def _object(self, geo: FrameGeometry, shape_range: np.ndarray, ao_radius: float,

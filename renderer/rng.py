@@ -18,6 +18,8 @@ PASS_AO = 2
 PASS_OBJECT = 3
 PASS_REFLECT = 4
 PASS_REFRACT = 5
+PASS_SHADOW_UNDER = 6  # the G-buffer's under layer (anti-aliased mask edges)
+PASS_AO_UNDER = 7
 
 _MASK64 = (1 << 64) - 1
 

@@ -226,3 +226,56 @@ def test_ratio_is_exactly_one_without_new_shadow_even_for_soft_masks():
     v = np.ones_like(o)
     v[:, 1] = np.random.default_rng(10).random(len(o))
     assert np.all(shadow_ratio(model, o, v, np.ones(len(o), np.float32)) == 1.0)
+
+
+# --- anti-aliased mask edges: the proxy under the winner gets its own shadow -------------------
+
+BOX = np.array([(0.20, 0.15, 0.10), (0.80, 0.60, 0.40)])  # a box face: in the sun's shadow, lit
+GROUND = np.array([(0.25, 0.27, 0.33), (0.70, 0.69, 0.66)])  # the ground
+
+
+def _edge_scene(alpha, box_vis, ground_vis):
+    """One row of pixels: a box face (proxy 1, coverage α) over the ground (proxy 0); the plate
+    pixel is their coverage mix of lit colours; the new shadow gives the box ``box_vis`` and
+    the ground ``ground_vis``."""
+    a = np.asarray(alpha, np.float32)[np.newaxis]
+    shape = a.shape
+    plate = (a[..., None] * BOX[1] + (1 - a[..., None]) * GROUND[1]).astype(np.float32)
+    top = gbuffer(shape, proxy_id=1)
+    top.coverage = a.copy()
+    under = gbuffer(shape, proxy_id=0)
+    under.proxy_id[a >= 1.0] = -1
+    under.receives[a >= 1.0] = 0
+    top.under = under
+    lights = [LightSpec("/sun", "distant", index=0)]
+    models = [ShadowModelSpec("/ground", [0], GROUND), ShadowModelSpec("/box", [0], BOX)]
+    proxies = [ProxySpec("/ground", "plane", shadow_model=0), ProxySpec("/box", "cube", shadow_model=1)]
+    av = aovs(np.full((1,) + shape, box_vis, np.float32))
+    av.shadow_under = np.full((1,) + shape, ground_vis, np.float32)
+    av.ao_under = np.ones(shape, np.float32)
+    return plate, top, av, lights, models, proxies, a
+
+
+@pytest.mark.parametrize("box_vis,ground_vis", [(1.0, 0.0), (0.0, 1.0), (0.0, 0.0), (0.5, 0.25)])
+def test_an_edge_pixel_relights_each_part_with_its_own_shadow(box_vis, ground_vis):
+    """Truth: the pixel is α·box + (1 − α)·ground, each part in its own new light."""
+    plate, g, av, lights, models, proxies, a = _edge_scene([0.0, 0.25, 0.5, 0.9, 1.0], box_vis, ground_vis)
+    out = shadow_plate(plate, g, av, lights, models, proxies)
+
+    def lit(c, v):  # the bilinear model along v: C(0) + v (C(1) − C(0))
+        return c[0] + v * (c[1] - c[0])
+
+    expect = a[..., None] * lit(BOX, box_vis) + (1 - a[..., None]) * lit(GROUND, ground_vis)
+    inner = a[0] > 0  # α = 0 is no box at all: the pixel belongs to the ground (proxy 1 still wins here)
+    np.testing.assert_allclose(out[0][inner[...]], expect[0][inner], rtol=1e-5, atol=1e-6)
+
+
+def test_an_edge_without_new_shadow_is_bit_identical():
+    plate, g, av, lights, models, proxies, a = _edge_scene([0.25, 0.5, 0.9], 1.0, 1.0)
+    assert np.array_equal(shadow_plate(plate, g, av, lights, models, proxies), plate)
+    # and without the under AOVs (an old frame, or no edge) the winner's ratio is used
+    av.shadow_under = None
+    plate2, g2, av2, *_ = _edge_scene([0.5], 0.0, 0.0)
+    av2.shadow_under = av2.ao_under = None
+    out = shadow_plate(plate2, g2, av2, lights, models, proxies)
+    np.testing.assert_allclose(out[0, 0], plate2[0, 0] * BOX[0] / BOX[1], rtol=1e-6)

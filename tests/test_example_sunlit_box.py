@@ -57,3 +57,21 @@ def test_where_the_aovs_change_nothing_the_plate_is_untouched(rendered):
     untouched = (ch["shadow.L0"] == 1) & (ch["ao.A"] == 1) & (ch["obj.A"] == 0)
     assert untouched.mean() > 0.5
     assert np.array_equal(np.rint(comp[untouched] * 255), np.rint(plate[untouched] * 255))
+
+
+def test_anti_aliased_mask_edges_against_the_truth(rendered):
+    """Where the box's anti-aliased mask edge meets the ground and the torus's new shadow changes
+    the pixel, each part of the pixel takes its own shadow: measured 0.047 mean |error| against
+    the path-traced truth over those 194 pixels (0.094 when the box's ratio was applied to the
+    whole pixel)."""
+    from qcusd.imageio import read_matte
+
+    comp = read_image(str(rendered / "sunlit_box.0001.png"), channels=3)
+    truth = read_image(os.path.join(SHOT, "truth.png"), channels=3)
+    plate = read_image(os.path.join(SHOT, "plate.png"), channels=3)
+    ch, _ = read_exr(str(rendered / "sunlit_box.0001.exr"))
+    box = read_matte(os.path.join(SHOT, "box_mask.png"))
+    edge = (box > 0.02) & (box < 0.98) & (ch["obj.A"] == 0) & np.any(np.abs(comp - plate) > 0, axis=-1)
+    assert "shadowUnder.L0" in ch and "aoUnder.A" in ch
+    assert edge.sum() > 40
+    assert np.abs(comp - truth).mean(-1)[edge].mean() < 0.065

@@ -151,6 +151,14 @@ def shadow_plate(
     ``AOVs.ao`` the ambient visibility.  Each pixel uses the model of :func:`shadow_model_map`.
     See the module docstring for the exact cases.
 
+    At an anti-aliased mask edge (``gbuffer.under`` with ``AOVs.shadow_under``/``ao_under``) the
+    pixel shows the winner over a fraction α = coverage and the proxy under it over 1 − α; each
+    part is re-lit by its own ratio, weighted by its share of the pixel's old colour (each
+    layer's shadow-model colour F(o) for its lit state): w_t = α·F_t(o), w_u = (1 − α)·F_u(o)
+    and r = r_t + w_u/(w_t + w_u)·(r_u − r_t) — exactly r_t where both ratios are 1, so
+    untouched edges stay bit-identical. With the plate pixel α·F_t(o) + (1 − α)·F_u(o) this
+    gives α·F_t(o)·r_t + (1 − α)·F_u(o)·r_u, each part re-lit on its own.
+
     Raises:
         CompositeInputError: (a ValueError) on shape mismatches, a model naming a light that
             is not in ``lights`` or has no ``shadow`` AOV plane, or receiving pixels that would
@@ -167,20 +175,56 @@ def shadow_plate(
     if shadow.ndim != 3 or shadow.shape[1:] != shape or ao.shape != shape:
         raise CompositeInputError(f"AOVs shadow {shadow.shape} / ao {ao.shape} do not match the plate {shape}")
 
+    under = gbuffer.under if aovs.shadow_under is not None and aovs.ao_under is not None else None
+    edge = np.zeros(shape, bool) if under is None else (np.asarray(under.proxy_id) >= 0)
+    top = _layer_ratio(gbuffer, shadow, ao, lights, shadow_models, proxies, edge)
+    out = plate.copy()
+    if top is None:
+        return out
+    ratio, old, changed = top
+    if under is not None and edge.any():
+        su = np.asarray(aovs.shadow_under, dtype=np.float32)
+        au = np.asarray(aovs.ao_under, dtype=np.float32)
+        if su.shape != shadow.shape or au.shape != shape:
+            raise CompositeInputError(f"AOVs shadow_under {su.shape} / ao_under {au.shape} do not match "
+                                      f"shadow {shadow.shape}")
+        low = _layer_ratio(under, su, au, lights, shadow_models, proxies, edge)
+        if low is not None:
+            r_u, old_u, changed_u = low
+            blend = edge & (changed | changed_u)
+            a = np.clip(np.asarray(gbuffer.coverage, np.float32)[blend], 0.0, 1.0)[:, None]
+            w_t = a * old[blend]
+            w_u = (1.0 - a) * old_u[blend]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                share = np.divide(w_u, w_t + w_u, out=np.zeros_like(w_u), where=(w_t + w_u) != 0)
+            ratio[blend] = ratio[blend] + share * (r_u[blend] - ratio[blend])
+            changed |= blend
+    out[changed] = plate[changed] * ratio[changed]
+    return out
+
+
+def _layer_ratio(gbuffer: GBuffer, shadow: NDArray, ao: NDArray, lights: Sequence[LightSpec],
+                 shadow_models: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec], also: NDArray):
+    """One G-buffer layer's ``new / old`` (H, W, 3; 1 where nothing changes), ``old`` = F(o) =
+    S(C_1…1) F′(o), the layer's old colour (H, W, 3; evaluated where it changes and at ``also``,
+    0 elsewhere) and the changed pixels;
+    None when no pixel of the layer receives anything."""
+    shape = shadow.shape[1:]
     gets_shadow = gbuffer.receives_mask(Receives.SHADOW)
     gets_ambient = gbuffer.receives_mask(Receives.AMBIENT)
-    active = gets_shadow | gets_ambient
-    out = plate.copy()
-    if not np.any(active):
-        return out
+    if not np.any(gets_shadow | gets_ambient):
+        return None
     if not shadow_models:
         changes = np.any(gets_shadow[np.newaxis] & (shadow != 1)) or np.any(gets_ambient & (ao != 1))
         if changes:
             raise CompositeInputError(
                 "pixels receive new shadows or ambient occlusion, but the shot has no QcShadowModel"
             )
-        return out
+        return None
 
+    ratio = np.ones(shape + (3,), np.float32)
+    old = np.zeros(shape + (3,), np.float32)
+    changed = np.zeros(shape, bool)
     model_map = shadow_model_map(gbuffer, shadow_models, proxies)
     ambient_changes = gets_ambient & (ao != 1)  # != 1 is also True for NaN: NaN propagates
     for m, spec in enumerate(shadow_models):
@@ -197,12 +241,26 @@ def shadow_plate(
         changes = ambient_changes.copy()
         for k in model.light_indices:
             changes |= gets_shadow & (shadow[k] != 1)
-        sel = changes & (model_map == m)
+        mine = model_map == m
+        sel = (changes | also) & mine
         if not np.any(sel):
             continue
         recv_s = gets_shadow[sel]
         o = _columns([mask[sel] for mask in masks], recv_s.size)
         v = _columns([np.where(recv_s, shadow[k][sel], 1.0) for k in model.light_indices], recv_s.size)
         A = np.where(gets_ambient[sel], ao[sel], 1.0).astype(np.float32)
-        out[sel] = plate[sel] * shadow_ratio(model, o, v, A)
-    return out
+        new_c, old_c = _new_old(model, o, v, A)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.divide(new_c, old_c, out=np.ones_like(new_c), where=old_c != 0).astype(np.float32)
+        ch = (changes & mine)[sel]
+        ratio[sel] = np.where(ch[:, None], r, 1.0)
+        old[sel] = old_c * model.scale  # F(o) in plate colours (F′ is normalised by C_1…1)
+        changed |= changes & mine
+    return ratio, old, changed
+
+
+def _new_old(model: ShadowModel, o, v, A):
+    """``new`` and ``old`` of :func:`shadow_ratio` (the same floating-point evaluation)."""
+    new = ambient_pyramid(model, o * v, A)
+    old = ambient_pyramid(model, o * np.ones_like(v), np.ones_like(A))
+    return new, old

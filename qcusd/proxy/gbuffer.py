@@ -33,16 +33,28 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
     G-buffer of the others (what the glass hides; the refracted rays continue into it).
     ``lights``: the shadow-casting LightSpecs in index order; with a "lightPath" normal map
     among the proxies, ``light_positions`` holds each light's shading positions (Ch. 7.1).
+
+    ``under`` is the G-buffer of what the winner partly covers: at pixels where the winner's
+    mask coverage is below 1 (an anti-aliased mask edge), the best of the other proxies there
+    (proxy id −1 elsewhere), so that the edge pixel's uncovered part gets its own shadow.
     """
-    g = _build(camera, proxies, max_slope, skip_refraction=False, lights=lights)
+    rays = plate_rays(camera)
+    surfaces = [proxy_surface(rays, spec, max_slope=max_slope) for spec in proxies]
+    g = _merge(camera, rays, proxies, surfaces, lights=lights)
+    partial = (g.proxy_id >= 0) & (g.coverage < 1.0)
+    if partial.any():
+        under = _merge(camera, rays, proxies, surfaces, exclude=np.where(partial, g.proxy_id, -2))
+        if (under.proxy_id >= 0).any():
+            g.under = under
     if any(int(p.receives) & int(Receives.REFRACTION) for p in proxies):
-        g.behind = _build(camera, proxies, max_slope, skip_refraction=True)
+        g.behind = _merge(camera, rays, proxies, surfaces, skip_refraction=True)
     return g
 
 
-def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refraction: bool,
-           lights=None) -> GBuffer:
-    rays = plate_rays(camera)
+def _merge(camera: Camera, rays, proxies: list[ProxySpec], surfaces, *, skip_refraction: bool = False,
+           exclude: np.ndarray | None = None, lights=None) -> GBuffer:
+    """Merge the proxies' surfaces: per pixel the winner. ``exclude`` (H, W) int: a proxy id
+    that may not win at each pixel, −2 = the pixel takes no proxy at all (the ``under`` layer)."""
     h, w = rays.shape
     position = np.full((h, w, 3), np.nan, np.float32)
     normal = np.full((h, w, 3), np.nan, np.float32)
@@ -56,11 +68,13 @@ def _build(camera: Camera, proxies: list[ProxySpec], max_slope: float, skip_refr
     for i, spec in enumerate(proxies):
         if skip_refraction and int(spec.receives) & int(Receives.REFRACTION):
             continue
-        s = proxy_surface(rays, spec, max_slope=max_slope)
+        s = surfaces[i]
         if s.map_region is not None:
             light_path[i] = s
         layer = int(spec.layer)
         win = s.hit & (s.coverage > 0) & ((layer > best_layer) | ((layer == best_layer) & (s.depth < depth)))
+        if exclude is not None:
+            win &= (exclude != i) & (exclude != -2)
         if not win.any():
             continue
         win3 = win[..., None]

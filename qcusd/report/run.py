@@ -93,8 +93,9 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     linear = shot.plate.color_space == "linear"
     decode = (lambda v: np.asarray(srgb_to_linear(np.asarray(v, np.float64)), np.float64)) if linear else None
 
-    changed = changed_region(shadow, ao, obj[..., 3], also=_secondary_receivers(shot, exr, result if exr is None else None,
-                                                                                shape))
+    also = _secondary_receivers(shot, exr, result if exr is None else None, shape)
+    also |= _under_changes(exr, result, shape)
+    changed = changed_region(shadow, ao, obj[..., 3], also=also)
     prop = outside_proportionality(comp, plate, changed)
 
     regions = []
@@ -178,6 +179,23 @@ def format_report(r: dict) -> list[str]:
 
 def _c(v) -> str:
     return "(" + ", ".join(f"{x:.3f}" for x in v) + ")"
+
+
+def _under_changes(exr, result, shape):
+    """Anti-aliased mask edges whose under layer gets a new shadow or ambient loss."""
+    m = np.zeros(shape, bool)
+    if result is not None:
+        a = result.aovs
+        if a.shadow_under is not None:
+            m |= np.any(a.shadow_under < 1.0, axis=0) | (a.ao_under < 1.0)
+    elif exr is not None:
+        from qcusd.imageio import read_exr
+
+        chans, _ = read_exr(exr)
+        for name, img in chans.items():
+            if name.startswith(("shadowUnder.", "aoUnder.")):
+                m |= np.asarray(img) < 1.0
+    return m
 
 
 def _secondary_receivers(shot, exr, result, shape):
