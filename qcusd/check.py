@@ -52,10 +52,25 @@ def summary_lines(shot: Shot, time: float) -> list[str]:
     return lines
 
 
+def _later_frames(shot: Shot, times) -> None:
+    """An animated shot's problems that only occur at other frames, each once, with its frame."""
+    seen = {str(p) for p in shot.problems}
+    for t in times:
+        for p in shot.read_at(t).problems:
+            if str(p) not in seen:
+                seen.add(str(p))
+                shot.problems.add(p.where, p.prop, f"{p.message} (at frame {t:g})")
+
+
 def run_check(path: str, *, time: float | None = None, out=None) -> int:
     out = out or sys.stdout
     shot = read_shot(path)
     t = shot.frames[0] if time is None else time
+    if shot.animated:  # camera, proxies, lights, shadow models or materials animated
+        base = shot
+        shot = shot.read_at(t)
+        shot.problems.notes[:0] = [n for n in base.problems.notes if n not in shot.problems.notes]
+        _later_frames(shot, [f for f in base.frames if f != t])
     for line in summary_lines(shot, t):
         print(line, file=out)
     for note in shot.problems.notes:

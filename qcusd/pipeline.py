@@ -38,22 +38,35 @@ def frame_seed(time: float) -> int:
     return int.from_bytes(digest, "little")
 
 
-def _scene_key(shot: Shot) -> str:
-    """A digest of what the static part is built from (camera, proxies, lights): frames of an
-    animated shot with the same key share one G-buffer and BVH."""
+def _digest(*values) -> str:
     h = hashlib.blake2b(digest_size=16)
-    h.update(pickle.dumps((shot.camera, shot.proxies, shot.lights), protocol=4))
+    h.update(pickle.dumps(values, protocol=4))
     return h.hexdigest()
+
+
+def _gbuffer_key(shot: Shot) -> str:
+    """What the G-buffer and proxy mesh are made of: the camera and proxies (and the lights
+    when a "lightPath" normal map gives each light its own heights, Ch. 7.1)."""
+    light_path = any(getattr(p, "normal_positions", "plane") == "lightPath" for p in shot.proxies)
+    return _digest(shot.camera, shot.proxies, shot.indexed_lights if light_path else None)
+
+
+def _renderer_key(shot: Shot) -> str:
+    """What the renderer's scenes and light tables are made of, beyond the G-buffer."""
+    return _digest(shot.lights)
 
 
 class ShotContext:
     """What stays the same across a shot's frames: built once per shot (per worker).
 
-    When the shot's camera, proxies or lights are animated (``Shot.animated``), each frame reads
-    the shot at its time and the G-buffer, proxy mesh and renderer are rebuilt whenever what
-    they are made of differs from the frame before (a held camera costs nothing)."""
+    When the shot's camera, proxies, lights, shadow models or materials are animated
+    (``Shot.animated``), each frame reads the shot at its own time; the G-buffer and proxy mesh
+    are rebuilt when the camera or proxies differ from the frame before, the renderer (proxy
+    BVH, light tables) when they or the lights do — a held value costs nothing, and a frame is
+    the same whatever was rendered before it. ``time``: the first frame this context will
+    render (the static part is built for it; default the shot's first frame)."""
 
-    def __init__(self, shot: Shot, *, spp: int | None = None):
+    def __init__(self, shot: Shot, *, spp: int | None = None, time: float | None = None):
         self.shot = shot
         settings = shot.settings
         if spp is not None:
@@ -64,14 +77,18 @@ class ShotContext:
             settings = replace(settings, spp=spp)
         self.settings = settings
         self.builds = 0
-        self._build(shot)
+        self.gbuffer_builds = 0
+        first = shot if time is None else shot.at(time)
+        self._build(first, gbuffer=True)
 
-    def _build(self, shot: Shot) -> None:
+    def _build(self, shot: Shot, *, gbuffer: bool) -> None:
         from .proxy import build_gbuffer, build_proxy_mesh
 
         t0 = _time.perf_counter()
-        self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies, lights=shot.indexed_lights)
-        self.proxy_mesh: ProxyMesh = build_proxy_mesh(self.gbuffer)
+        if gbuffer:
+            self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies, lights=shot.indexed_lights)
+            self.proxy_mesh: ProxyMesh = build_proxy_mesh(self.gbuffer)
+            self.gbuffer_builds += 1
         t1 = _time.perf_counter()
         from .backend import mitsuba
 
@@ -80,20 +97,19 @@ class ShotContext:
 
         self.renderer = FrameRenderer(shot.camera, self.gbuffer, self.proxy_mesh, shot.lights, self.settings)
         self.static_seconds = {"gbuffer": t1 - t0, "bvh": _time.perf_counter() - t1}
-        self.ranges = [m.illumination_range for m in shot.materials]
-        self.ambient_ranges = [m.ambient_range for m in shot.materials]
         self.current = shot
-        self.key = _scene_key(shot) if shot.animated else None
+        self.keys = (_gbuffer_key(shot), _renderer_key(shot)) if shot.animated else None
         self.builds += 1
 
     def shot_at(self, time: float) -> Shot:
-        """The shot read at ``time``, with the static part rebuilt if it changed."""
+        """The shot read at ``time``, with the static part rebuilt where it changed."""
         shot = self.shot.at(time)
         if shot is not self.current:
-            if shot.animated and _scene_key(shot) != self.key:
-                self._build(shot)
-            else:
-                self.current = shot
+            if shot.animated:
+                keys = (_gbuffer_key(shot), _renderer_key(shot))
+                if self.keys is None or keys != self.keys:
+                    self._build(shot, gbuffer=self.keys is None or keys[0] != self.keys[0])
+            self.current = shot
         return shot
 
     def render(self, time: float) -> FrameResult:
@@ -109,7 +125,9 @@ class ShotContext:
             if not np.all(np.isfinite(m.points)):
                 raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
         t1 = _time.perf_counter()
-        aovs = self.renderer.render(meshes, self.ranges, frame_seed(time), ambient_ranges=self.ambient_ranges)
+        # the frame's own materials (their ranges may be time-sampled)
+        aovs = self.renderer.render(meshes, [m.illumination_range for m in shot.materials], frame_seed(time),
+                                    ambient_ranges=[m.ambient_range for m in shot.materials])
         t2 = _time.perf_counter()
         if shot.plate.caustic_free_path:  # Ch. 17: the CG object's shadow removes existing caustics
             from .composite.caustics import apply_caustics

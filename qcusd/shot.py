@@ -116,14 +116,20 @@ class Shot:
     #: the time code the camera, proxies, lights, shadow models and materials were read at
     time: float = 1.0
 
+    def read_at(self, time: float) -> "Shot":
+        """The shot read at ``time`` with every problem collected (``qcusd check``); the shot
+        itself when nothing is animated."""
+        if not self.animated or float(time) == self.time or self.stage is None:
+            return self
+        return _Reader(self.stage, self.path, time=float(time)).read()
+
     def at(self, time: float) -> "Shot":
         """The shot with its camera, proxies and lights (and everything else) read at ``time``;
         the shot itself when none of them is animated. Raises ShotError on the first problem at
         that time (a NaN transform on one frame, a missing mask of a sequence)."""
-        if not self.animated or float(time) == self.time or self.stage is None:
-            return self
-        shot = _Reader(self.stage, self.path, time=float(time)).read()
-        shot.problems.raise_first(f"at frame {float(time):g}")
+        shot = self.read_at(time)
+        if shot is not self:
+            shot.problems.raise_first(f"at frame {float(time):g}")
         return shot
 
     @property
@@ -267,15 +273,17 @@ class _Reader:
     # -- the whole shot -------------------------------------------------------------------
 
     def _note_animated(self, prim, what: str) -> None:
-        """Record a camera, proxy or light whose world transform (its own or an ancestor's
-        xformOps) or any attribute is time-sampled: the frame then re-reads the shot at its
-        time and rebuilds the G-buffer and BVH when they change (``Shot.at``)."""
-        if len(self.frames) < 2 or not _might_vary(prim):
+        """Record a camera, proxy, light, shadow model or material whose world transform (its
+        own or an ancestor's xformOps) or any attribute is time-sampled: each frame then reads
+        the shot at its own time (``Shot.at``), and the G-buffer and BVH are rebuilt on the
+        frames where the camera, proxies or lights change."""
+        if len(self.frames) < 2 or not _might_vary(prim) or str(prim.GetPath()) in self.animated:
             return
         self.animated.append(str(prim.GetPath()))
         if self.time == self.frames[0]:
-            self.problems.note(f"<{prim.GetPath()}>: the {what} is animated (re-read per frame; the "
-                               "G-buffer and proxy BVH are rebuilt on the frames where it changes)")
+            rebuilt = "; the G-buffer and proxy BVH are rebuilt on the frames where it changes" \
+                if what in ("plate camera", "proxy", "light") else ""
+            self.problems.note(f"<{prim.GetPath()}>: the {what} is animated (re-read per frame{rebuilt})")
 
     def read(self) -> Shot:
         prims = [p for p in self.stage.Traverse()]
@@ -544,6 +552,7 @@ class _Reader:
     # -- shadow models --------------------------------------------------------------------------
 
     def _read_shadow_model(self, prim, lights: list[LightSpec]) -> ShadowModelSpec:
+        self._note_animated(prim, "shadow model")
         sch = qc.ShadowModel(prim)
         by_path = {l.path: l for l in lights}
         indices = []
@@ -625,6 +634,11 @@ class _Reader:
             if spec.mask is not None:  # the QcMock3D's own qc:mask
                 mask = spec.mask if mask is None else mask * spec.mask
             spec.mask = None if mask is None else np.clip(mask, 0.0, 1.0).astype(np.float32)
+            if spec.normal_positions == qc.NORMAL_POSITIONS_LIGHT_PATH and spec.mask is None:
+                # Ch. 7.1 integrates from the shape's boundary, where the height is known
+                self.problems.add(prim.GetPath(), qc.Mock3D(prim).GetNormalPositionsAttr().GetName(),
+                                  f"{qc.NORMAL_POSITIONS_LIGHT_PATH!r} without a mask (expected qc:mask or "
+                                  "qc:proxy:mask/maskPolygon: the shape's boundary, where its height is 0)")
             spec.translucency_mask = self._image(api.GetTranslucencyMaskAttr(), prim, what="translucency mask")
             sm_targets = self._targets(api.GetShadowModelRel(), prim, expect="a QcShadowModel")
             for t in sm_targets:
@@ -777,6 +791,7 @@ class _Reader:
             self.problems.add(prim.GetPath(), None, "world transform has NaN/inf (expected a finite xform)")
 
     def _read_material(self, prim, sm_index) -> MaterialSpec:
+        self._note_animated(prim, "material")
         api = qc.BarycentricMaterialAPI(prim)
         spec = MaterialSpec(str(prim.GetPath()))
         spec.model = str(self._value(api.GetModelAttr(), qc.MODEL_DIFFUSE))

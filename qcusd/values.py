@@ -171,7 +171,7 @@ class ProxySpec:
     # to_world's translation perpendicular to the camera axis), "poisson" (that plane plus the
     # height from the normals by a Poisson solve inside the mask, Ch. 6.5.3) or "lightPath"
     # (the plane, plus for each light's shadows the height integrated along the line to that
-    # light, Ch. 7.1: GBuffer.light_positions)
+    # light, Ch. 7.1: GBuffer.light_pixels/light_points)
     normal_positions: str = "plane"
 
 
@@ -202,10 +202,12 @@ class GBuffer:
     # what the refraction receivers hide: the G-buffer of the other proxies (same proxy ids),
     # for the refracted rays that continue behind the glass (None without refraction receivers)
     behind: "GBuffer | None" = None
-    # (n_lights, H, W, 3) world positions for each shadow-casting light's shadow rays (index
-    # order), where "lightPath" normal maps give each light its own height (Ch. 7.1); equal to
-    # ``position`` elsewhere. None when no proxy needs it.
-    light_positions: np.ndarray | None = None
+    # where "lightPath" normal maps give each shadow-casting light (index order) its own height
+    # (Ch. 7.1): the flat pixel indices y·W + x (S,) and each light's shadow-ray origins there
+    # (n_lights, S, 3) float32 world points; elsewhere the rays start at ``position``. None when
+    # no proxy needs it.
+    light_pixels: np.ndarray | None = None
+    light_points: np.ndarray | None = None
     # what the winner partly covers at its anti-aliased mask edges (coverage < 1): the G-buffer
     # of the best other proxy there (proxy id −1 elsewhere); None when there is no such pixel
     under: "GBuffer | None" = None

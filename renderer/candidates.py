@@ -27,11 +27,12 @@ class Candidates:
         if cull:
             # each light's shadow rays start at its own positions (they differ only on Ch. 7.1
             # "lightPath" normal maps)
-            pos = [g.shadow_position(i)[rec] for i in range(lights.count)]
-            self._light_cones = [m.direction_cone(p, g.rho[rec]) for m, p in zip(lights.models, pos)]
             shared = Tiles(rec, camera.width, g.position[rec], g.rho[rec])
-            self._shadow_tiles = [shared if g.light_position is None else Tiles(rec, camera.width, p, g.rho[rec])
-                                  for p in pos]
+            self._light_cones, self._shadow_tiles = [], []
+            for i, m in enumerate(lights.models):
+                p = g.shadow_position(i, rec)
+                self._light_cones.append(m.direction_cone(p, g.rho[rec]))
+                self._shadow_tiles.append(shared if g.light_slot is None else Tiles(rec, camera.width, p, g.rho[rec]))
             self._tile_light_cones = [m.direction_cone(t.center, t.radius)
                                       for m, t in zip(lights.models, self._shadow_tiles)]
             self._ao_tiles = Tiles(amb, camera.width, g.position[amb], g.rho[amb])
@@ -49,7 +50,7 @@ class Candidates:
                 sub = t.members(cone_may_hit_sphere(t.center, axis, half, casters.center,
                                                     casters.radius + t.radius))
                 axis, half = self._light_cones[i]
-                sub = sub[cone_may_hit_sphere(g.shadow_position(i)[rec[sub]], axis[sub], half[sub],
+                sub = sub[cone_may_hit_sphere(g.shadow_position(i, rec[sub]), axis[sub], half[sub],
                                               casters.center, casters.radius + g.rho[rec[sub]])]
                 sel = rec[sub]
             else:

@@ -40,17 +40,28 @@ class GBufferArrays:
         self.holdout_depth = np.where(hold & np.isfinite(depth), depth, np.inf).astype(np.float32)
         cov = np.nan_to_num(np.asarray(gbuffer.coverage, dtype=np.float64).reshape(-1), nan=0.0)
         self.holdout_coverage = np.clip(cov, 0.0, 1.0).astype(np.float32)
-        # Ch. 7.1 ("lightPath" normal maps): light k's shadow rays start at light_position[k]
-        self.light_position = None
-        if gbuffer.light_positions is not None:
-            lp = np.asarray(gbuffer.light_positions, dtype=np.float64).reshape(-1, h * w, 3)
-            ok = self.valid[None, :] & np.all(np.isfinite(lp), axis=-1)
-            self.light_position = np.where(ok[..., None], lp, self.position[None])
+        # Ch. 7.1 ("lightPath" normal maps): at the pixels with a slot, light k's shadow rays
+        # start at light_points[k, slot] (sparse: only the maps' pixels differ per light)
+        self.light_slot = self.light_points = None
+        if gbuffer.light_pixels is not None and len(gbuffer.light_pixels):
+            pts = np.asarray(gbuffer.light_points, dtype=np.float32)
+            pixels = np.asarray(gbuffer.light_pixels, dtype=np.int64)
+            ok = self.valid[pixels] & np.all(np.isfinite(pts), axis=(0, 2))
+            self.light_slot = np.full(h * w, -1, np.int32)
+            self.light_slot[pixels[ok]] = np.arange(int(ok.sum()), dtype=np.int32)
+            self.light_points = pts[:, ok]
         self._dr = None
 
-    def shadow_position(self, light: int) -> np.ndarray:
-        """(H·W, 3) where light ``light``'s shadow rays start (``position`` unless Ch. 7.1)."""
-        return self.position if self.light_position is None else self.light_position[light]
+    def shadow_position(self, light: int, pixels: np.ndarray) -> np.ndarray:
+        """(P, 3) float64: where light ``light``'s shadow rays start at flat ``pixels``
+        (``position`` unless a Ch. 7.1 "lightPath" normal map gives that light its own height)."""
+        p = self.position[pixels]
+        if self.light_slot is not None:
+            slot = self.light_slot[pixels]
+            has = slot >= 0
+            p = p.copy()
+            p[has] = self.light_points[light, slot[has]]
+        return p
 
     def dr(self) -> dict:
         """The Dr.Jit copies (flat Float buffers; gather with mi.Point3f / mi.Float)."""
@@ -64,7 +75,9 @@ class GBufferArrays:
                 "holdout_depth": f(self.holdout_depth),
                 "holdout_coverage": f(self.holdout_coverage),
             }
-            if self.light_position is not None:  # gathered at light·H·W + pixel
-                self._dr["light_position"] = f(self.light_position)
-            dr.eval(*self._dr.values())
+            if self.light_slot is not None:  # gathered at light·S + slot where slot ≥ 0
+                self._dr["light_slot"] = mi.Int32(self.light_slot)
+                self._dr["light_points"] = f(self.light_points)
+                self._dr["light_count"] = int(self.light_points.shape[1])
+            dr.eval(*[v for v in self._dr.values() if not isinstance(v, int)])
         return self._dr

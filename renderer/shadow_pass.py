@@ -36,11 +36,12 @@ class ShadowKernel:
         """Visibility (P,) float32 of the pairs (pixels[j], lights[j]) (flat pixel indices)."""
         idx = mi.UInt32(np.ascontiguousarray(pixels, dtype=np.uint32))
         light = mi.UInt32(np.ascontiguousarray(lights, dtype=np.uint32))
-        if "light_position" in gb:  # Ch. 7.1: each light's own heights on "lightPath" normal maps
-            size = dr.width(gb["position"]) // 3
-            p = dr.gather(mi.Point3f, gb["light_position"], light * size + idx)
-        else:
-            p = dr.gather(mi.Point3f, gb["position"], idx)
+        p = dr.gather(mi.Point3f, gb["position"], idx)
+        if "light_slot" in gb:  # Ch. 7.1: each light's own heights on "lightPath" normal maps
+            slot = dr.gather(mi.Int32, gb["light_slot"], idx)
+            has = slot >= 0
+            at = light * gb["light_count"] + mi.UInt32(dr.select(has, slot, 0))
+            p = dr.select(has, dr.gather(mi.Point3f, gb["light_points"], at, has), p)
         dx = dr.gather(mi.Vector3f, gb["dpdx"], idx)
         dy = dr.gather(mi.Vector3f, gb["dpdy"], idx)
 

@@ -59,6 +59,8 @@ def test_an_animated_frame_equals_the_static_shot_at_that_frame(tmp_path, what):
     first = ctx.render(1.0)
     moved = ctx.render(2.0)
     assert ctx.builds == 2 and "rebuild" in moved.seconds
+    # a moving light needs new light tables, not a new G-buffer
+    assert ctx.gbuffer_builds == (1 if what == "light" else 2)
     held = ctx.render(3.0)  # frame 3 holds frame 2's value: nothing is rebuilt
     assert ctx.builds == 2 and "rebuild" not in held.seconds
 
@@ -93,3 +95,44 @@ def test_a_bad_value_on_one_frame_names_that_frame(tmp_path):
     shot = open_shot(path)  # frame 1 is fine
     with pytest.raises(ShotError, match=r"</World/Lights/Sun>.*NaN.*\(at frame 3\)"):
         shot.at(3.0)
+
+
+def test_frames_in_any_order_are_bit_identical(tmp_path):
+    """A worker may start anywhere (resume, chunks): frame 2 after frame 3, or in a fresh context
+    started at frame 2, is the frame rendered in order — also when a material's range changes."""
+    path = _layer(str(tmp_path / "anim.usda"), PRIMS["camera"], {1: 0.0, 2: 1.0, 3: 1.0})
+    stage = Usd.Stage.Open(path)
+    rng = stage.OverridePrim("/World/Looks/TorusDiffuse").CreateAttribute("qc:illuminationRange",
+                                                                          Sdf.ValueTypeNames.Float2)
+    rng.Set(Gf.Vec2f(0.0, 0.616), Usd.TimeCode(1))
+    rng.Set(Gf.Vec2f(-0.2, 0.9), Usd.TimeCode(3))  # held from frame 3 on: camera holds, range moves
+    stage.GetRootLayer().Save()
+    shot = open_shot(path)
+    assert "/World/Looks/TorusDiffuse" in shot.animated
+    in_order = ShotContext(shot, spp=1)
+    frames = {t: in_order.render(t) for t in (1.0, 2.0, 3.0)}
+    backwards = ShotContext(shot, spp=1)
+    for t in (3.0, 2.0, 1.0):
+        assert np.array_equal(backwards.render(t).comp, frames[t].comp), t
+    fresh = ShotContext(shot, spp=1, time=3.0)
+    assert fresh.builds == 1  # built for the frame it renders first, not for frame 1
+    assert np.array_equal(fresh.render(3.0).comp, frames[3.0].comp)
+    assert not np.array_equal(frames[2.0].obj, frames[3.0].obj)  # the range change shows
+
+
+def test_check_and_render_see_a_problem_on_a_later_frame(tmp_path, capsys):
+    from qcusd.check import run_check
+    from qcusd.cli import main
+
+    path = _layer(str(tmp_path / "anim.usda"), PRIMS["light"], {1: 0.0, 2: 1.0})
+    stage = Usd.Stage.Open(path)
+    stage.GetPrimAtPath(PRIMS["light"]).GetAttribute("xformOp:transform").Set(
+        Gf.Matrix4d(float("nan")), Usd.TimeCode(3))
+    stage.GetRootLayer().Save()
+    assert run_check(path) == 2
+    err = capsys.readouterr().err
+    assert "</World/Lights/Sun>: world transform has NaN/inf" in err and "(at frame 3)" in err
+    out = tmp_path / "out"
+    assert main(["render", path, "-o", str(out), "-q", "--spp", "1"]) == 2
+    assert "(at frame 3)" in capsys.readouterr().err.strip().splitlines()[-1]
+    assert not out.exists() or os.listdir(out) == []  # nothing rendered before the refusal

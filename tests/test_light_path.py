@@ -165,7 +165,9 @@ def test_per_light_positions_cull_exactly(tmp_path):
 
     shot = open_shot(_bump_shot(str(tmp_path), "lightPath"))
     ctx = ShotContext(shot, spp=1)
-    assert ctx.gbuffer.light_positions is not None and ctx.gbuffer.light_positions.shape[0] == 1
+    g = ctx.gbuffer
+    assert g.light_points is not None and g.light_points.shape == (1, len(g.light_pixels), 3)
+    assert len(g.light_pixels) == int((g.proxy_id == g.proxy_id[PH // 2, PW // 2]).sum())  # the bump only
     meshes = shot.cg_meshes(1.0)
     ranges = [m.illumination_range for m in shot.materials]
     args = (shot.camera, ctx.gbuffer, ctx.proxy_mesh, shot.lights, ctx.settings)
@@ -173,3 +175,24 @@ def test_per_light_positions_cull_exactly(tmp_path):
     full = FrameRenderer(*args, cull=False).render(meshes, ranges, 3)
     assert np.array_equal(culled.shadow, full.shadow) and (culled.shadow < 0.5).any()
     assert culled.stats["shadow_pixels"] < full.stats["shadow_pixels"]
+
+
+def test_a_shape_cropped_by_the_frame_walks_to_its_boundary_on_the_other_side():
+    """The cap cut by the image's right edge: walks toward a light on the right leave through the
+    frame, not the shape's boundary; they walk left instead and still find the cap's heights."""
+    normals, region, truth = _cap(h=160, w=200, radius=80.0, centre=(170.0, 80.0))  # rim at x = 239
+    assert region[:, -1].any()  # the frame cuts the shape
+    z = light_path_height(normals, region, (1.0, 0.0))
+    err = np.abs(z - truth)[region]
+    assert err.mean() < 0.6 and err.max() < 2.0
+
+
+def test_a_light_path_normal_map_needs_a_mask(tmp_path):
+    from qcusd.shot import read_shot
+
+    shot = _bump_shot(str(tmp_path), "lightPath")
+    stage = edit(shot)
+    stage.GetPrimAtPath("/Shot/Proxies/Bump").GetAttribute("qc:mask").Clear()
+    stage.GetRootLayer().Save()
+    items = [str(p) for p in read_shot(shot).problems.items]
+    assert any(i.startswith("</Shot/Proxies/Bump>.qc:normalPositions: 'lightPath' without a mask") for i in items)

@@ -95,6 +95,9 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
         times = parse_frames(opts.frames)
     else:
         times = [float(t) for t in opts.frames]
+    if shot.animated:  # every frame's camera, proxies and lights read before anything is written
+        for t in times:
+            shot.at(t)
     if shot.stage is not None and shot.stage.HasAuthoredTimeCodeRange():
         lo, hi = shot.stage.GetStartTimeCode(), shot.stage.GetEndTimeCode()
         outside = [t for t in times if t < lo or t > hi]

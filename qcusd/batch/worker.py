@@ -51,8 +51,9 @@ def worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def shot_context(job: ShotJob):
-    """This process's ShotContext for the job's shot (built once, then cached)."""
+def shot_context(job: ShotJob, time: float | None = None):
+    """This process's ShotContext for the job's shot (built once, for ``time`` — the first
+    frame it renders — then cached)."""
     key = (job.path, job.shot_hash, job.spp)
     ctx = _CONTEXTS.get(key)
     if ctx is None:
@@ -68,7 +69,7 @@ def shot_context(job: ShotJob):
 
             if dr.thread_count() != job.threads:
                 dr.set_thread_count(job.threads)
-        ctx = ShotContext(open_shot(job.path), spp=job.spp)
+        ctx = ShotContext(open_shot(job.path), spp=job.spp, time=time)
         _CONTEXTS[key] = ctx
     return ctx
 
@@ -107,7 +108,7 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
         except FileNotFoundError:
             pass
         fresh = (job.path, job.shot_hash, job.spp) not in _CONTEXTS
-        ctx = shot_context(job)
+        ctx = shot_context(job, time)
         t1 = _time.perf_counter()
         result = ctx.render(time)
         out_dir, name = os.path.split(stem)

@@ -7,8 +7,9 @@ view depth); exact ties go to the earlier proxy in the list.
 Fields where no proxy wins (proxy_id −1): position/normal NaN, depth +inf, coverage 0,
 receives 0, ior 1, thickness 0, thickness_scale 0, reflectance 0, roughness 0, holdout False.
 ``view`` is the unit eye vector E of every pixel's ray (Camera.view_vectors on that ray).
-``light_positions`` (only with a "lightPath" normal map and the lights given) is ``position``
-per shadow-casting light, with the normal map's pixels at that light's Ch. 7.1 height.
+``light_pixels``/``light_points`` (only with a "lightPath" normal map and the lights given):
+the normal map's pixels and, per shadow-casting light, their points at that light's Ch. 7.1
+height.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
     (:mod:`qcusd.proxy.discontinuity`). When some proxy receives refraction, ``behind`` is the
     G-buffer of the others (what the glass hides; the refracted rays continue into it).
     ``lights``: the shadow-casting LightSpecs in index order; with a "lightPath" normal map
-    among the proxies, ``light_positions`` holds each light's shading positions (Ch. 7.1).
+    among the proxies, ``light_pixels``/``light_points`` hold each light's shading positions
+    there (Ch. 7.1).
 
     ``under`` is the G-buffer of what the winner partly covers: at pixels where the winner's
     mask coverage is below 1 (an anti-aliased mask edge), the best of the other proxies there
@@ -90,19 +92,23 @@ def _merge(camera: Camera, rays, proxies: list[ProxySpec], surfaces, *, skip_ref
         table = np.asarray([none] + list(values), dtype=dtype)
         return table[proxy_id + 1]
 
-    light_positions = None
+    light_pixels = light_points = None
     if light_path and lights:
-        light_positions = np.repeat(position[None], len(lights), axis=0)
+        won = np.isin(proxy_id, list(light_path))
+        light_pixels = np.flatnonzero(won)
+        flat_id = proxy_id.ravel()[light_pixels]
+        light_points = np.repeat(position.reshape(-1, 3)[light_pixels][None], len(lights), axis=0)
         for i, s in light_path.items():
-            won = proxy_id == i
+            mine = flat_id == i
             for k, light in enumerate(lights):
                 toward = light_image_directions(camera, s.position, light)
                 z = light_path_height(s.map_normals, s.map_region, toward, pixel_size=s.pixel_size)
                 # p_S moved toward the viewer by z′ along its pixel ray (as the Poisson heights)
                 t = rays.t_of_depth(view_depth(camera, np.where(s.hit[..., None], s.position, 0.0)) - z)
                 p = rays.point_at(np.where(s.hit & np.isfinite(z), t, np.nan))
-                sel = won & np.all(np.isfinite(p), axis=-1)
-                light_positions[k][sel] = p[sel]
+                q = p.reshape(-1, 3)[light_pixels]
+                sel = mine & np.all(np.isfinite(q), axis=-1)
+                light_points[k][sel] = q[sel]
 
     return GBuffer(
         position=position,
@@ -118,5 +124,6 @@ def _merge(camera: Camera, rays, proxies: list[ProxySpec], surfaces, *, skip_ref
         reflectance=per_proxy([p.reflectance for p in proxies], 0.0, np.float32),
         roughness=per_proxy([p.roughness for p in proxies], 0.0, np.float32),
         holdout=per_proxy([bool(p.holdout) for p in proxies], False, bool),
-        light_positions=light_positions,
+        light_pixels=light_pixels,
+        light_points=None if light_points is None else light_points.astype(np.float32),
     )

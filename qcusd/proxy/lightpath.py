@@ -38,14 +38,16 @@ def light_path_height(normals: np.ndarray, region: np.ndarray, toward: np.ndarra
     the boundary's); ``pixel_size`` the world size of a pixel (scalar or (H, W)), which turns
     the dimensionless slope into world height. The walk goes in steps of ``step`` px (midpoint
     rule: the slope is taken halfway along each step, at the nearest pixel) until it leaves the
-    region or the image. Pixels whose normal has n2 ≤ 0 have no slope: a walk crossing one
-    stops there and takes ``boundary_height`` (the shape's outline, where N ⊥ view).
+    region. Pixels whose normal has n2 ≤ 0 have no slope: a walk reaching one stops there and
+    takes ``boundary_height`` (the shape's outline, where N ⊥ view). A walk that leaves through
+    the image's edge has not met the boundary (the shape is cropped there): such pixels walk
+    away from the light instead, to the boundary on the other side, when that one is in the
+    image (the same height for a real shape).
     """
     region = np.asarray(region, bool)
     h, w = region.shape
     n0, n1 = vector_field(normals)  # = −∇h
-    slope_ok = np.isfinite(n0) & np.isfinite(n1)
-    inside = region & slope_ok
+    inside = region & np.isfinite(n0) & np.isfinite(n1)
     out = np.full((h, w), np.nan)
     ys, xs = np.nonzero(region)
     if ys.size == 0:
@@ -54,11 +56,26 @@ def light_path_height(normals: np.ndarray, region: np.ndarray, toward: np.ndarra
     length = np.hypot(u[:, 0], u[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
         u = np.where(length[:, None] > 1e-12, u / length[:, None], 0.0)
-    moving = length > 1e-12
     pix = np.broadcast_to(np.asarray(pixel_size, np.float64), (h, w))[ys, xs]
+    acc, cropped = _walk(n0, n1, inside, ys, xs, u, step)
+    if cropped.any():
+        back, back_cropped = _walk(n0, n1, inside, ys[cropped], xs[cropped], -u[cropped], step)
+        idx = np.nonzero(cropped)[0][~back_cropped]
+        acc[idx] = back[~back_cropped]
+    out[ys, xs] = boundary_height + acc * pix
+    return out
+
+
+def _walk(n0, n1, inside, ys, xs, u, step):
+    """Walk from pixels (ys, xs) along unit image directions u (x right, y up) while inside:
+    Σ (N0 u_x + N1 u_y)·step over the steps (= h(p) − h(exit), since ∇h = −N), and whether
+    the walk left through the image's edge."""
+    h, w = inside.shape
     # pixel-centre coordinates (x = column + 0.5, y up = −(row + 0.5)); rows go down
     x0, y0 = xs + 0.5, -(ys + 0.5)
     acc = np.zeros(ys.size)
+    cropped = np.zeros(ys.size, bool)
+    moving = np.hypot(u[:, 0], u[:, 1]) > 0
     active = moving & inside[ys, xs]
     k = 0
     max_steps = int(np.ceil((h + w) / step)) + 2
@@ -70,19 +87,21 @@ def light_path_height(normals: np.ndarray, region: np.ndarray, toward: np.ndarra
         ex = x0[idx] + (k + 1.0) * step * u[idx, 0]
         ey = y0[idx] + (k + 1.0) * step * u[idx, 1]
         mc, mr = np.floor(mx).astype(np.int64), np.floor(-my).astype(np.int64)
-        ok = (mc >= 0) & (mc < w) & (mr >= 0) & (mr < h)
+        in_image = (mc >= 0) & (mc < w) & (mr >= 0) & (mr < h)
+        ok = in_image.copy()
         ok[ok] &= inside[mr[ok], mc[ok]]
         # h(p) = h(b) − ∫ ∇h·u dl = h(b) + ∫ (N0 u_x + N1 u_y) dl
         g = np.zeros(idx.size)
         g[ok] = n0[mr[ok], mc[ok]] * u[idx[ok], 0] + n1[mr[ok], mc[ok]] * u[idx[ok], 1]
         acc[idx] += np.where(ok, g * step, 0.0)
         ec, er = np.floor(ex).astype(np.int64), np.floor(-ey).astype(np.int64)
-        still = ok & (ec >= 0) & (ec < w) & (er >= 0) & (er < h)
+        end_in_image = (ec >= 0) & (ec < w) & (er >= 0) & (er < h)
+        cropped[idx] |= ~in_image | (ok & ~end_in_image)
+        still = ok & end_in_image
         still[still] &= inside[er[still], ec[still]]
         active[idx] = still
         k += 1
-    out[ys, xs] = boundary_height + acc * pix
-    return out
+    return acc, cropped
 
 
 def light_image_directions(camera: Camera, points: np.ndarray, light) -> np.ndarray:
