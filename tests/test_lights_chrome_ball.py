@@ -64,6 +64,21 @@ FX = (PW / 2) / np.tan(np.radians(FOV / 2))
 BALL_R = 0.45
 
 
+def _outline_points(centre, n=720):
+    """The sphere's true outline in the image: its tangent cone's rays projected, and the cone's
+    axis and half-angle."""
+    c = np.asarray(centre, float)
+    d = np.linalg.norm(c)
+    axis = c / d
+    a = np.cross(axis, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(axis, a)
+    half = np.arcsin(BALL_R / d)
+    ph = np.linspace(0, 2 * np.pi, n)
+    rays = np.cos(half) * axis + np.sin(half) * (np.cos(ph)[:, None] * a + np.sin(ph)[:, None] * b)
+    return PW / 2 + FX * rays[:, 0] / -rays[:, 2], PH / 2 - FX * rays[:, 1] / -rays[:, 2], axis, half
+
+
 def _path_traced_ball(centre, light):
     """Mitsuba ``path`` render of a perfect mirror sphere (camera at the origin looking down −Z)
     under a small distant sphere light (1.7° across) in direction ``light`` and a dim sky; and the
@@ -86,16 +101,7 @@ def _path_traced_ball(centre, light):
                 "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [50.0, 50.0, 50.0]}}},
         "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [0.2, 0.2, 0.2]}}})
     img = np.array(mi.render(scene, seed=1))
-    d = np.linalg.norm(c)
-    axis = c / d
-    a = np.cross(axis, [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(axis, a)
-    half = np.arcsin(BALL_R / d)
-    ph = np.linspace(0, 2 * np.pi, 720)
-    rays = np.cos(half) * axis + np.sin(half) * (np.cos(ph)[:, None] * a + np.sin(ph)[:, None] * b)
-    sx = PW / 2 + FX * rays[:, 0] / -rays[:, 2]
-    sy = PH / 2 - FX * rays[:, 1] / -rays[:, 2]
+    sx, sy, _, _ = _outline_points(c)
     circle = ((sx.min() + sx.max()) / 2, (sy.min() + sy.max()) / 2, (np.ptp(sx) + np.ptp(sy)) / 4)
     return img, circle, lt
 
@@ -151,18 +157,9 @@ def test_perspective_ball_with_a_circle_fitted_to_the_rendered_outline(centre):
 @pytest.mark.parametrize("centre", [(1.1, -0.75, -3.0), (-1.0, 0.5, -2.8), (0.0, 0.0, -3.0), (2.0, 1.2, -3.5),
                                     (3.5, 0.5, -2.0), (2.5, 2.0, -1.5)])  # the last two: θ = 61°, 65°
 def test_ball_cone_recovers_the_sphere_from_its_outline(centre):
-    """The outline's bounding-box circle → the sphere's true direction and angular radius."""
-    c = np.asarray(centre, float)
-    d = np.linalg.norm(c)
-    axis = c / d
-    a = np.cross(axis, [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(axis, a)
-    half = np.arcsin(BALL_R / d)
-    ph = np.linspace(0, 2 * np.pi, 4000)
-    rays = np.cos(half) * axis + np.sin(half) * (np.cos(ph)[:, None] * a + np.sin(ph)[:, None] * b)
-    sx = PW / 2 + FX * rays[:, 0] / -rays[:, 2]
-    sy = PH / 2 - FX * rays[:, 1] / -rays[:, 2]
+    """The outline's circle (centre and mean semi-axis) → the sphere's true direction and
+    angular radius."""
+    sx, sy, axis, half = _outline_points(centre, 4000)
     # an axis-aligned bbox of a tilted ellipse is not its mean semi-axis: fit along/across instead
     e = np.array([sx.mean() - PW / 2, sy.mean() - PH / 2])
     e = e / np.linalg.norm(e) if np.linalg.norm(e) > 1e-9 else np.array([1.0, 0.0])
