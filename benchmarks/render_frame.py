@@ -100,7 +100,38 @@ def make_shot(folder: str, width: int, height: int, n_lights: int) -> str:
     settings = UsdRender.Settings.Define(stage, "/Render/Settings")
     qc.RenderSettingsAPI.Apply(settings.GetPrim())
     stage.GetRootLayer().Save()
+    _mask_the_box(path)
     return path
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (monotone chain) of 2-D points, counter-clockwise."""
+    pts = sorted(map(tuple, points))
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and np.cross(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def _mask_the_box(path: str) -> None:
+    """The box proxy's mask: the polygon of its projected silhouette (anti-aliased coverage at its
+    edges, as a roto would be), so the frame has the under layer at mask edges."""
+    from qcusd.shot import open_shot
+
+    shot = open_shot(path)
+    # the Cube (size 2, the fallback) translated to (1.4, 0.5, −0.5)
+    corners = np.array([[x, y, z] for x in (0.4, 2.4) for y in (-0.5, 1.5) for z in (-1.5, 0.5)])
+    px, py, _ = shot.camera.project(corners)
+    stage = Usd.Stage.Open(path)
+    api = qc.ProxyAPI(stage.GetPrimAtPath("/Shot/Proxies/Box"))
+    api.CreateMaskPolygonAttr(Vt.Vec2fArray([Gf.Vec2f(float(x), float(y)) for x, y in _hull(np.stack([px, py], 1))]))
+    stage.GetRootLayer().Save()
 
 
 def bench(width: int, height: int, n_lights: int, frames: int) -> dict:

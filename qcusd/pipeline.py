@@ -133,8 +133,11 @@ class ShotContext:
             from .composite.caustics import apply_caustics
             from .imageio import read_image
 
+            from .composite.shadows import pixel_visibility
+
             i = shot.plate.caustic_light_index
-            vis = aovs.shadow[i] if 0 <= i < aovs.shadow.shape[0] else np.ones(plate.shape[:2], np.float32)
+            vis = (pixel_visibility(self.gbuffer, aovs, i) if 0 <= i < aovs.shadow.shape[0]
+                   else np.ones(plate.shape[:2], np.float32))
             plate = apply_caustics(plate, read_image(shot.plate.caustic_free_path, channels=3), vis)
         result = composite_frame(plate, self.gbuffer, aovs, shot.lights, shot.shadow_models, shot.materials,
                                  shot.proxies, color_space=shot.plate.color_space)

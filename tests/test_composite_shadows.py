@@ -279,3 +279,59 @@ def test_an_edge_without_new_shadow_is_bit_identical():
     av2.shadow_under = av2.ao_under = None
     out = shadow_plate(plate2, g2, av2, lights, models, proxies)
     np.testing.assert_allclose(out[0, 0], plate2[0, 0] * BOX[0] / BOX[1], rtol=1e-6)
+
+
+@pytest.mark.parametrize("o_t,o_u,v_t,v_u", [(1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 0), (1, 1, 0, 1),
+                                             (0, 0, 0, 0)])
+def test_edge_parts_keep_their_own_lit_states(o_t, o_u, v_t, v_u):
+    """The plate's shadow mask mixes the two parts' lit states at the edge (o = α o_t + (1 − α) o_u):
+    a lit box face over ground already in a real shadow, a new shadow on the ground only, changes
+    nothing (Ch. 11.2), and every case re-lights each part from its own state."""
+    alpha = np.array([1, 1, 1, 0.75, 0.5, 0.25, 1, 1, 1], np.float32)[np.newaxis]
+    shape = alpha.shape
+    edge = alpha < 1
+
+    def lit(c, x):  # the bilinear model along its light: C(0) + x (C(1) − C(0))
+        return c[0] + np.asarray(x, np.float64)[..., None] * (c[1] - c[0])
+
+    o = np.where(edge, alpha * o_t + (1 - alpha) * o_u, o_t).astype(np.float32)
+    plate = (alpha[..., None] * lit(BOX, np.full(shape, o_t)) + (1 - alpha[..., None]) * lit(GROUND, np.full(shape, o_u)))
+    top = gbuffer(shape, proxy_id=1)
+    top.coverage = alpha.copy()
+    under = gbuffer(shape, proxy_id=0)
+    under.coverage = np.where(edge, 1.0, 0.0).astype(np.float32)
+    top.under = under
+    lights = [LightSpec("/sun", "distant", index=0, shadow_mask=o)]
+    models = [ShadowModelSpec("/ground", [0], GROUND), ShadowModelSpec("/box", [0], BOX)]
+    proxies = [ProxySpec("/ground", "plane", shadow_model=0), ProxySpec("/box", "cube", shadow_model=1)]
+    av = aovs(np.full((1,) + shape, v_t, np.float32))
+    av.shadow_under = np.full((1,) + shape, v_u, np.float32)
+    av.ao_under = np.ones(shape, np.float32)
+    out = shadow_plate(plate.astype(np.float32), top, av, lights, models, proxies)
+    expect = (alpha[..., None] * lit(BOX, np.full(shape, o_t * v_t))
+              + (1 - alpha[..., None]) * lit(GROUND, np.full(shape, o_u * v_u)))
+    np.testing.assert_allclose(out, expect, rtol=1e-5, atol=1e-6)
+    if o_u == 0 and v_t == 1:  # nothing the plate does not already show
+        assert np.array_equal(out, plate.astype(np.float32))
+
+
+def test_edge_over_a_winner_without_its_own_shadow_model():
+    """A winner that falls back to the default model (glass, a mirror's frame): the under part's
+    share comes from the plate pixel, not from the default model's colour."""
+    plate, g, av, lights, _, _, a = _edge_scene([0.25], 1.0, 0.0)
+    dark = np.float32(0.1)
+    plate[:] = a[..., None] * dark + (1 - a[..., None]) * GROUND[1]
+    models = [ShadowModelSpec("/ground", [0], GROUND)]
+    proxies = [ProxySpec("/ground", "plane", shadow_model=0), ProxySpec("/glass", "sphere")]
+    out = shadow_plate(plate, g, av, lights, models, proxies)
+    np.testing.assert_allclose(out[0, 0], 0.25 * dark + 0.75 * GROUND[0], rtol=1e-5)
+
+
+def test_pixel_visibility_blends_edges_by_coverage():
+    from qcusd.composite.shadows import pixel_visibility
+
+    plate, g, av, *_ = _edge_scene([0.25, 1.0], 1.0, 0.0)
+    v = pixel_visibility(g, av, 0)
+    assert v[0, 0] == pytest.approx(0.25) and v[0, 1] == 1.0
+    av.shadow_under = None
+    assert np.array_equal(pixel_visibility(g, av, 0), av.shadow[0])

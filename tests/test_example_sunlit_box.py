@@ -61,8 +61,8 @@ def test_where_the_aovs_change_nothing_the_plate_is_untouched(rendered):
 
 def test_anti_aliased_mask_edges_against_the_truth(rendered):
     """Where the box's anti-aliased mask edge meets the ground and the torus's new shadow changes
-    the pixel, each part of the pixel takes its own shadow: measured 0.047 mean |error| against
-    the path-traced truth over those 194 pixels (0.094 when the box's ratio was applied to the
+    the pixel, each part of the pixel takes its own shadow: measured 0.049 mean |error| against
+    the path-traced truth over those 194 pixels (0.093 when the box's ratio was applied to the
     whole pixel)."""
     from qcusd.imageio import read_matte
 

@@ -41,7 +41,7 @@ from qcusd.values import AOVs, GBuffer, LightSpec, ProxySpec, Receives, ShadowMo
 from .errors import CompositeInputError
 from .shadow_model import ShadowModel, ambient_pyramid, normalise_shadow_model
 
-__all__ = ["shadow_model_map", "lit_state", "shadow_ratio", "shadow_plate"]
+__all__ = ["shadow_model_map", "lit_state", "shadow_ratio", "shadow_plate", "pixel_visibility"]
 
 
 def shadow_model_map(
@@ -151,13 +151,14 @@ def shadow_plate(
     ``AOVs.ao`` the ambient visibility.  Each pixel uses the model of :func:`shadow_model_map`.
     See the module docstring for the exact cases.
 
-    At an anti-aliased mask edge (``gbuffer.under`` with ``AOVs.shadow_under``/``ao_under``) the
-    pixel shows the winner over a fraction α = coverage and the proxy under it over 1 − α; each
-    part is re-lit by its own ratio, weighted by its share of the pixel's old colour (each
-    layer's shadow-model colour F(o) for its lit state): w_t = α·F_t(o), w_u = (1 − α)·F_u(o)
-    and r = r_t + w_u/(w_t + w_u)·(r_u − r_t) — exactly r_t where both ratios are 1, so
-    untouched edges stay bit-identical. With the plate pixel α·F_t(o) + (1 − α)·F_u(o) this
-    gives α·F_t(o)·r_t + (1 − α)·F_u(o)·r_u, each part re-lit on its own.
+    Anti-aliased mask edges (``gbuffer.under`` with ``AOVs.shadow_under``/``ao_under``; its
+    ``coverage > 0`` marks them): the pixel P shows the winner over α = coverage and the proxy
+    under it over 1 − α. Each part has its own lit state — the winner's o_t that of its fully
+    covered pixels next to the edge, the under part's o_u = (o − α o_t)/(1 − α) from the
+    pixel's mixed mask value o — and its own ratio r_t, r_u. The under part's share of P is
+    w_u = min((1 − α)·F_u(o_u), P), its shadow-model colour; the winner has the rest. So
+    r = r_t + (w_u/P)·(r_u − r_t): each part re-lit on its own, exactly r_t (the plate, when
+    that is 1) where the under part does not change.
 
     Raises:
         CompositeInputError: (a ValueError) on shape mismatches, a model naming a light that
@@ -176,55 +177,104 @@ def shadow_plate(
         raise CompositeInputError(f"AOVs shadow {shadow.shape} / ao {ao.shape} do not match the plate {shape}")
 
     under = gbuffer.under if aovs.shadow_under is not None and aovs.ao_under is not None else None
-    edge = np.zeros(shape, bool) if under is None else (np.asarray(under.proxy_id) >= 0)
-    top = _layer_ratio(gbuffer, shadow, ao, lights, shadow_models, proxies, edge)
+    band = np.zeros(shape, bool)
+    if under is not None:
+        band = (np.asarray(under.proxy_id) >= 0) & (np.asarray(under.coverage) > 0)
+    indices = sorted({int(k) for m in shadow_models for k in m.light_indices})
+    masks = {k: lit_state(lights, k, shape) for k in indices}
+    if band.any():
+        alpha = np.clip(np.asarray(gbuffer.coverage, np.float32), 0.0, 1.0)
+        top_masks, under_masks = {}, {}
+        for k, o in masks.items():
+            top_masks[k], under_masks[k] = _split_lit_state(o, alpha, gbuffer.proxy_id, band)
+    else:
+        top_masks = under_masks = masks
+
+    ratio, old, changed = _layer_ratio(gbuffer, shadow, ao, top_masks, shadow_models, proxies, band)
     out = plate.copy()
-    if top is None:
-        return out
-    ratio, old, changed = top
-    if under is not None and edge.any():
+    if band.any():
         su = np.asarray(aovs.shadow_under, dtype=np.float32)
         au = np.asarray(aovs.ao_under, dtype=np.float32)
         if su.shape != shadow.shape or au.shape != shape:
             raise CompositeInputError(f"AOVs shadow_under {su.shape} / ao_under {au.shape} do not match "
                                       f"shadow {shadow.shape}")
-        low = _layer_ratio(under, su, au, lights, shadow_models, proxies, edge)
-        if low is not None:
-            r_u, old_u, changed_u = low
-            blend = edge & (changed | changed_u)
-            a = np.clip(np.asarray(gbuffer.coverage, np.float32)[blend], 0.0, 1.0)[:, None]
-            w_t = a * old[blend]
-            w_u = (1.0 - a) * old_u[blend]
+        r_u, old_u, changed_u = _layer_ratio(under, su, au, under_masks, shadow_models, proxies, band)
+        blend = band & (changed | changed_u)
+        if blend.any():
+            a = alpha[blend][:, None]
+            p = plate[blend].astype(np.float64)
+            w_u = np.clip((1.0 - a) * old_u[blend], 0.0, p)
             with np.errstate(divide="ignore", invalid="ignore"):
-                share = np.divide(w_u, w_t + w_u, out=np.zeros_like(w_u), where=(w_t + w_u) != 0)
+                share = np.divide(w_u, p, out=np.zeros_like(w_u), where=p > 0)
             ratio[blend] = ratio[blend] + share * (r_u[blend] - ratio[blend])
             changed |= blend
     out[changed] = plate[changed] * ratio[changed]
     return out
 
 
-def _layer_ratio(gbuffer: GBuffer, shadow: NDArray, ao: NDArray, lights: Sequence[LightSpec],
+def pixel_visibility(gbuffer: GBuffer, aovs: AOVs, index: int) -> NDArray[np.float32]:
+    """Light ``index``'s new visibility of each pixel as a whole (H, W): at anti-aliased mask
+    edges the coverage-weighted mean of the winner's and the under layer's (the caustic blend
+    of Ch. 17 takes this), elsewhere ``AOVs.shadow[index]``."""
+    v = np.asarray(aovs.shadow[index], np.float32)
+    under = gbuffer.under
+    if under is None or aovs.shadow_under is None:
+        return v
+    band = (np.asarray(under.proxy_id) >= 0) & (np.asarray(under.coverage) > 0)
+    a = np.clip(np.asarray(gbuffer.coverage, np.float32), 0.0, 1.0)
+    return np.where(band, a * v + (1.0 - a) * np.asarray(aovs.shadow_under[index], np.float32), v)
+
+
+def _split_lit_state(o: NDArray, alpha: NDArray, proxy_id: NDArray, band: NDArray, radius: int = 2):
+    """At the edge pixels of ``band``, the winner's own lit state o_t — the mean of ``o`` over
+    its fully covered pixels (α ≥ 0.98) within ``radius`` px, else ``o`` — and the under part's
+    o_u = clip((o − α o_t)/(1 − α), 0, 1). Elsewhere both are ``o``."""
+    h, w = o.shape
+    ys, xs = np.nonzero(band)
+    total = np.zeros(ys.size)
+    count = np.zeros(ys.size)
+    pid = np.asarray(proxy_id)
+    full = alpha >= 0.98
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            y, x = ys + dy, xs + dx
+            ok = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+            yy, xx = np.where(ok, y, 0), np.where(ok, x, 0)
+            ok &= full[yy, xx] & (pid[yy, xx] == pid[ys, xs])
+            total += np.where(ok, o[yy, xx], 0.0)
+            count += ok
+    o_b = o[ys, xs].astype(np.float64)
+    o_t = np.where(count > 0, total / np.maximum(count, 1), o_b)
+    a = alpha[ys, xs].astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        o_u = np.where(a < 1.0, np.clip((o_b - a * o_t) / (1.0 - a), 0.0, 1.0), o_b)
+    top, low = o.copy(), o.copy()
+    top[ys, xs] = o_t
+    low[ys, xs] = o_u
+    return top, low
+
+
+def _layer_ratio(gbuffer: GBuffer, shadow: NDArray, ao: NDArray, masks: dict,
                  shadow_models: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec], also: NDArray):
     """One G-buffer layer's ``new / old`` (H, W, 3; 1 where nothing changes), ``old`` = F(o) =
     S(C_1…1) F′(o), the layer's old colour (H, W, 3; evaluated where it changes and at ``also``,
-    0 elsewhere) and the changed pixels;
-    None when no pixel of the layer receives anything."""
+    0 elsewhere) and the changed pixels (H, W). ``masks[k]`` is the lit state o of light k."""
     shape = shadow.shape[1:]
+    ratio = np.ones(shape + (3,), np.float32)
+    old = np.zeros(shape + (3,), np.float32)
+    changed = np.zeros(shape, bool)
     gets_shadow = gbuffer.receives_mask(Receives.SHADOW)
     gets_ambient = gbuffer.receives_mask(Receives.AMBIENT)
-    if not np.any(gets_shadow | gets_ambient):
-        return None
     if not shadow_models:
         changes = np.any(gets_shadow[np.newaxis] & (shadow != 1)) or np.any(gets_ambient & (ao != 1))
         if changes:
             raise CompositeInputError(
                 "pixels receive new shadows or ambient occlusion, but the shot has no QcShadowModel"
             )
-        return None
+        return ratio, old, changed
+    if not (np.any(gets_shadow | gets_ambient) or np.any(also)):
+        return ratio, old, changed
 
-    ratio = np.ones(shape + (3,), np.float32)
-    old = np.zeros(shape + (3,), np.float32)
-    changed = np.zeros(shape, bool)
     model_map = shadow_model_map(gbuffer, shadow_models, proxies)
     ambient_changes = gets_ambient & (ao != 1)  # != 1 is also True for NaN: NaN propagates
     for m, spec in enumerate(shadow_models):
@@ -235,7 +285,6 @@ def _layer_ratio(gbuffer: GBuffer, shadow: NDArray, ao: NDArray, lights: Sequenc
                     f"shadow model {spec.path!r} names light {k}, but the AOVs hold "
                     f"{shadow.shape[0]} shadow planes"
                 )
-        masks = [lit_state(lights, k, shape) for k in model.light_indices]
         # Only pixels where v ≠ 1 or A ≠ 1 can change; everywhere else new and old are the same
         # numbers (see shadow_ratio), so the plate is kept as it is without evaluating them.
         changes = ambient_changes.copy()
@@ -246,7 +295,7 @@ def _layer_ratio(gbuffer: GBuffer, shadow: NDArray, ao: NDArray, lights: Sequenc
         if not np.any(sel):
             continue
         recv_s = gets_shadow[sel]
-        o = _columns([mask[sel] for mask in masks], recv_s.size)
+        o = _columns([masks[k][sel] for k in model.light_indices], recv_s.size)
         v = _columns([np.where(recv_s, shadow[k][sel], 1.0) for k in model.light_indices], recv_s.size)
         A = np.where(gets_ambient[sel], ao[sel], 1.0).astype(np.float32)
         new_c, old_c = _new_old(model, o, v, A)

@@ -36,17 +36,22 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
     among the proxies, ``light_pixels``/``light_points`` hold each light's shading positions
     there (Ch. 7.1).
 
-    ``under`` is the G-buffer of what the winner partly covers: at pixels where the winner's
-    mask coverage is below 1 (an anti-aliased mask edge), the best of the other proxies there
-    (proxy id −1 elsewhere), so that the edge pixel's uncovered part gets its own shadow.
+    ``under`` is the G-buffer of what the winner partly covers, for its anti-aliased mask edges
+    (coverage below 1): per pixel the best of the other proxies, everywhere (so that its
+    positions and footprints are those of a whole surface), but receiving nothing outside
+    those edge pixels — the edge pixel's uncovered part gets its own shadow.
     """
     rays = plate_rays(camera)
     surfaces = [proxy_surface(rays, spec, max_slope=max_slope) for spec in proxies]
     g = _merge(camera, rays, proxies, surfaces, lights=lights)
     partial = (g.proxy_id >= 0) & (g.coverage < 1.0)
     if partial.any():
-        under = _merge(camera, rays, proxies, surfaces, exclude=np.where(partial, g.proxy_id, -2))
-        if (under.proxy_id >= 0).any():
+        under = _merge(camera, rays, proxies, surfaces, exclude=np.where(g.proxy_id >= 0, g.proxy_id, -2),
+                       lights=lights)
+        band = partial & (under.proxy_id >= 0)
+        if band.any():
+            under.receives = np.where(band, under.receives, 0).astype(under.receives.dtype)
+            under.coverage = np.where(band, under.coverage, 0.0).astype(np.float32)  # > 0: the band
             g.under = under
     if any(int(p.receives) & int(Receives.REFRACTION) for p in proxies):
         g.behind = _merge(camera, rays, proxies, surfaces, skip_refraction=True)
