@@ -226,3 +226,16 @@ def test_plate_shadow_ratios_follow_a_lights_fall_off():
     plate[mask == 0] *= 0.3
     ratio, _ = plate_shadow_ratios(plate, np.ones((h, w), bool), [mask], radius=12)[0]
     assert np.allclose(ratio, 0.3, atol=0.01)
+
+
+def test_contact_sheet_labels_every_tile():
+    from qcusd.report.sheet import LABEL_HEIGHT, contact_sheet
+
+    tiles = [("plate", np.zeros((40, 60, 3))), ("shadow.L0", np.ones((40, 60)))]
+    sheet = contact_sheet(tiles, columns=2, width=60, gap=4)
+    assert sheet.shape == (4 + 40 + LABEL_HEIGHT + 4, 4 + 2 * (60 + 4), 3)
+    for c in range(2):
+        strip = sheet[44:44 + LABEL_HEIGHT, 4 + c * 64:4 + c * 64 + 60]
+        assert (strip.max(-1) > 0.5).sum() > 20  # the name's light strokes on the grey strip
+    bare = contact_sheet(tiles, columns=2, width=60, gap=4, labels=False)
+    assert bare.shape[0] == 4 + 40 + 4

@@ -61,6 +61,8 @@ def _from_exr(path: str, shape):
 def _extra_tiles(layers: dict) -> list:
     """The optional AOVs (reflection, refraction, Fresnel, thickness) that the frame has."""
     names = {"refl": "refl.RGB", "refr": "refr.RGB", "fresnel": "fresnel.F", "thickness": "thickness.C"}
+    if layers.get("fresnel") is not None and not np.any(np.nan_to_num(layers["fresnel"])):
+        layers = dict(layers, fresnel=None)  # no mirror or glass in the shot: an all-black tile says nothing
     return [(names[k], v[..., :3] if v.ndim == 3 else v) for k, v in layers.items() if v is not None]
 
 
