@@ -62,6 +62,20 @@ def _later_frames(shot: Shot, times) -> None:
                 shot.problems.add(p.where, p.prop, f"{p.message} (at frame {t:g})")
 
 
+def _decode_plate(shot: Shot, t: float) -> None:
+    """The reader only reads the plate's header: decode the frame's pixels too (a truncated
+    or corrupt file is bad input, not a failing frame)."""
+    if shot.plate is None:
+        return
+    from .exceptions import ImageError
+    from .schema import Tokens
+
+    try:
+        shot.plate.pixels(t)
+    except (ImageError, OSError) as exc:
+        shot.problems.add(shot.plate.prim, Tokens.qcFile, f"{exc}")
+
+
 def run_check(path: str, *, time: float | None = None, out=None) -> int:
     out = out or sys.stdout
     shot = read_shot(path)
@@ -71,6 +85,7 @@ def run_check(path: str, *, time: float | None = None, out=None) -> int:
         shot = shot.read_at(t)
         shot.problems.notes[:0] = [n for n in base.problems.notes if n not in shot.problems.notes]
         _later_frames(shot, [f for f in base.frames if f != t])
+    _decode_plate(shot, t)
     for line in summary_lines(shot, t):
         print(line, file=out)
     for note in shot.problems.notes:

@@ -57,7 +57,26 @@ def _version() -> str:
     return __version__
 
 
+def _terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so that workers are stopped
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    else:
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -68,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     except QcusdError as exc:
         return _error(str(exc))
     except KeyboardInterrupt:
-        print("qcusd: interrupted", file=sys.stderr)
+        print("qcusd: interrupted (frames already written are complete; --resume renders the rest)",
+              file=sys.stderr)
         return 130
 
 

@@ -54,6 +54,23 @@ def _open(path: str):
     return oiio.ImageInput.open(path, config)
 
 
+@contextlib.contextmanager
+def _stderr_silenced():
+    """Point file descriptor 2 at /dev/null for the duration (C libraries' direct writes)."""
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
     """Pixels as (H, W, C) float32. Integer images come normalised to [0, 1] (their encoded
     values, e.g. 8-bit / 255); float images as stored; colour is not premultiplied by alpha.
@@ -65,11 +82,14 @@ def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
     if inp is None:
         raise ImageError(f"{path}: not a readable image ({oiio.geterror().strip() or 'unknown format'})")
     try:
-        pixels = inp.read_image(0, 0, 0, len(info.channels), oiio.FLOAT)
+        with _stderr_silenced():  # libpng/libjpeg print their own errors; ours is the one line
+            pixels = inp.read_image(0, 0, 0, len(info.channels), oiio.FLOAT)
+        reason = "" if pixels is not None else (inp.geterror() or oiio.geterror())
     finally:
         inp.close()
     if pixels is None:
-        raise ImageError(f"{path}: could not read pixels ({oiio.geterror().strip()})")
+        first = next((ln.strip() for ln in str(reason).splitlines() if ln.strip()), "truncated or corrupt data")
+        raise ImageError(f"{path}: could not read its pixels ({first}; expected a complete image file)")
     img = np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, -1)
     if channels is not None:
         if img.shape[2] < channels:

@@ -222,6 +222,67 @@ def test_kill_9_then_resume(anim, tmp_path):
     assert_identical(ref, out, names)
 
 
+def _descendants(pid: int) -> set[int]:
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f"/proc/{p}/task/{p}/children") as f:
+                kids = [int(k) for k in f.read().split()]
+        except OSError:
+            kids = []
+        out.update(kids)
+        todo.extend(kids)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig):
+    """SIGTERM or Ctrl-C on ``qcusd render --workers 2``: it ends with status 130 and its pool
+    workers end with it — none goes on rendering the rest of the shot."""
+    path, _, _ = anim
+    out = tmp_path / "out"
+    env = dict(os.environ, QCUSD_TEST_FRAME_DELAY="1.0")
+    proc = subprocess.Popen([sys.executable, "-m", "qcusd", "render", path, "-o", str(out), "--workers", "2",
+                             "--chunk", "1"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        deadline = time.time() + 120
+        workers: set[int] = set()
+        while time.time() < deadline and proc.poll() is None:
+            workers |= _descendants(proc.pid)
+            if any(p.name.endswith(".json") for p in out.glob("*")) if out.exists() else False:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None and workers, "qcusd render ended before it could be stopped"
+        proc.send_signal(sig)
+        assert proc.wait(timeout=60) == 130
+        assert "interrupted" in proc.stderr.read()
+        deadline = time.time() + 20
+        while time.time() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.1)
+        assert not [w for w in workers if _alive(w)], "worker processes outlived qcusd render"
+        done = [p for p in out.glob("shot.*.json") if not p.name.endswith("summary.json")]
+        assert len(done) < FRAMES  # stopped, not finished
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for w in _descendants(proc.pid):
+            try:
+                os.kill(w, signal.SIGKILL)
+            except OSError:
+                pass
+
+
 @pytest.mark.parametrize("args, expect", [
     (["--scheduler", "localhost:8786"], "--scheduler 'localhost:8786': expected a Dask scheduler address"),
     (["--workers", "0"], "--workers 0: expected ≥ 1"),

@@ -62,6 +62,24 @@ def test_unreadable_plate(shot, capsys):
     expect_problem(shot, capsys, "</Shot/Plate>.qc:file", "not a readable image")
 
 
+def test_truncated_plate_is_bad_input_for_check_and_render(shot, tmp_path):
+    """A plate whose header reads but whose pixels do not (a truncated PNG): check says so,
+    render refuses it before anything is written — one line each on stderr, exit 2."""
+    plate = os.path.join(os.path.dirname(shot), "plate.png")
+    with open(plate, "rb") as f:
+        data = f.read()
+    with open(plate, "wb") as f:
+        f.write(data[: len(data) // 2])
+    out = tmp_path / "renders"
+    for args in (["check", shot], ["render", shot, "-o", str(out)]):
+        run = subprocess.run([sys.executable, "-m", "qcusd"] + args, capture_output=True, text=True, check=False)
+        assert run.returncode == 2, run.stderr
+        err = run.stderr.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("qcusd: error: </Shot/Plate>.qc:file:"), run.stderr
+        assert "could not read its pixels" in err[0]
+    assert not out.exists()
+
+
 def test_no_plate_prim(tmp_path, capsys):
     path = make_shot(str(tmp_path))
     stage = edit(path)

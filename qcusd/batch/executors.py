@@ -18,6 +18,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import multiprocessing
+import os
 import re
 import threading
 from concurrent.futures.process import BrokenProcessPool
@@ -52,7 +53,7 @@ class InProcess:
     def restart(self) -> None:
         pass
 
-    def shutdown(self) -> None:
+    def shutdown(self, *, abort: bool = False) -> None:
         pass
 
 
@@ -69,7 +70,8 @@ class ProcessPool:
         self._pool = self._new()
 
     def _new(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+        return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=_die_with_parent, initargs=(os.getpid(),))
 
     def submit(self, fn, *args) -> cf.Future:
         return self._pool.submit(fn, *args)
@@ -78,8 +80,42 @@ class ProcessPool:
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = self._new()
 
-    def shutdown(self) -> None:
+    def shutdown(self, *, abort: bool = False) -> None:
+        """Wait for the running frames; ``abort`` (an interrupt): stop the workers now."""
+        if abort:
+            processes = list((getattr(self._pool, "_processes", None) or {}).values())
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for p in processes:
+                p.terminate()
+            for p in processes:
+                p.join(timeout=5)
+            return
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Pool worker start-up: end this process when the qcusd process that started it dies (a
+    killed render must not leave workers rendering on): the kernel's parent-death signal on
+    Linux, and a watchdog thread everywhere."""
+    import signal
+
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch():
+        import time
+
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="qcusd-parent-watch").start()
 
 
 class Dask:
@@ -150,7 +186,7 @@ class Dask:
     def restart(self) -> None:
         pass  # the nanny restarts dead workers
 
-    def shutdown(self) -> None:
+    def shutdown(self, *, abort: bool = False) -> None:
         with self._lock:
             futures, self._futures = list(self._futures.values()), {}
         for f in futures:

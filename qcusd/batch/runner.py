@@ -98,6 +98,13 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     if shot.animated:  # every frame's camera, proxies and lights read before anything is written
         for t in times:
             shot.at(t)
+    if times and shot.plate is not None:  # the reader saw the plate's header only
+        from ..exceptions import ImageError, ShotError
+
+        try:
+            shot.plate.pixels(times[0])
+        except ImageError as exc:
+            raise ShotError(f"<{shot.plate.prim}>.qc:file: {exc}") from None
     if shot.stage is not None and shot.stage.HasAuthoredTimeCodeRange():
         lo, hi = shot.stage.GetStartTimeCode(), shot.stage.GetEndTimeCode()
         outside = [t for t in times if t < lo or t > hi]
@@ -139,6 +146,7 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     executor = make_executor(frames=len(todo), workers=opts.workers, scheduler=opts.scheduler,
                              dask_local=opts.dask_local, in_process=opts.in_process) if todo else None
     failed: dict[float, str] = {}
+    finished = False
     try:
         if executor is not None:
             job = replace(job, threads=executor.threads)
@@ -147,10 +155,11 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
             _remove_stale_temporaries(stems[t])
         if todo:
             _run(executor, job, todo, stems, opts, records, failed, complete, err)
+        finished = True
     finally:
         backend = (executor.name, executor.workers) if executor is not None else ("nothing to render", 0)
-        if executor is not None:
-            executor.shutdown()
+        if executor is not None:  # interrupted (Ctrl-C, SIGTERM): stop the workers at once
+            executor.shutdown(abort=not finished)
     total = _time.perf_counter() - t_start
     summary = _summary(path, shot_name, job, backend, times, records, failed, total)
     summary_path = os.path.join(out_dir, f"{shot_name}.summary.json")
