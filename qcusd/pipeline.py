@@ -193,15 +193,23 @@ def frame_layers(result: FrameResult, gbuffer: GBuffer) -> dict[str, np.ndarray]
 
 
 def write_frame(result: FrameResult, gbuffer: GBuffer, out_dir: str, name: str, *,
-                compression: str = "dwaa", preview: bool = True, metadata: dict | None = None) -> list[str]:
-    """Write ``<out_dir>/<name>.exr`` (and ``.png``) atomically; returns the paths written."""
+                compression: str = "dwaa", preview: bool = True, metadata: dict | None = None,
+                layers: tuple[str, ...] | None = None) -> list[str]:
+    """Write ``<out_dir>/<name>.exr`` (and ``.png``) atomically; returns the paths written.
+    ``layers``: the layers/channels to keep (a RenderProduct's orderedVars), None = all."""
+    from .batch.naming import keep_layers
+
     exr = os.path.join(out_dir, f"{name}.exr")
     t0 = _time.perf_counter()
     # The colour layers (comp, obj, refl, refr) hold values in the plate's own encoding, like
     # the preview — say so, so a compositor does not take them for scene-linear light.
     meta = {"qcusd:time": float(result.time), "qcusd:colorLayers": "plate-encoded"}
     meta.update(metadata or {})
-    write_exr(exr, frame_layers(result, gbuffer), compression=compression, full_float=FULL_FLOAT,
+    chosen = keep_layers(frame_layers(result, gbuffer), layers)
+    if not chosen:
+        raise QcusdError(f"the RenderProduct's orderedVars {list(layers)} name no layer qcusd writes "
+                         f"(expected sourceNames like comp, shadow.L0, ao.A, fresnel.F)")
+    write_exr(exr, chosen, compression=compression, full_float=FULL_FLOAT,
               metadata=meta, lossy_layers=LOSSY_LAYERS)
     paths = [exr]
     if preview:

@@ -370,3 +370,26 @@ def test_frame_that_always_kills_its_worker_fails_alone(anim, tmp_path, monkeypa
     status = valid(path, out)
     assert status[3] is not None and all(status[f] is None for f in (1, 2, 4, 5, 6))
     assert_identical(ref, out, [n for n in names if not n.endswith("0003")])
+
+
+def test_render_product_names_and_ordered_vars(tmp_path):
+    """A RenderProduct's productName names the files (a name without frame tokens gets
+    ``.####`` for a shot of several frames) and its orderedVars choose the EXR's layers."""
+    from pxr import Sdf, UsdRender
+
+    path = anim_shot(tmp_path / "shot")
+    stage = edit(path)
+    product = UsdRender.Product.Define(stage, "/Render/Products/Beauty")
+    product.CreateProductNameAttr("renders/beauty.exr")
+    for name, source in (("comp", "comp"), ("shadow", "shadow.L0")):
+        var = UsdRender.Var.Define(stage, f"/Render/Vars/{name}")
+        var.CreateSourceNameAttr(source)
+        product.CreateOrderedVarsRel().AddTarget(var.GetPath())
+    UsdRender.Settings(stage.GetPrimAtPath("/Render/Settings")).CreateProductsRel().SetTargets(
+        [Sdf.Path("/Render/Products/Beauty")])
+    stage.GetRootLayer().Save()
+    out = tmp_path / "out"
+    assert main(["render", path, "-o", str(out), "--frames", "2", "-q", "--spp", "1"]) == 0
+    ch, _ = read_exr(str(out / "renders" / "beauty.0002.exr"))
+    assert sorted(ch) == ["comp.A", "comp.B", "comp.G", "comp.R", "shadow.L0"]
+    assert (out / "renders" / "beauty.0002.png").exists()

@@ -1,8 +1,13 @@
-"""Output names per frame: a UsdRender.Product's ``productName`` with frame tokens
-(``####``, ``<F>``, ``<F4>``), if authored, names the files; otherwise ``<shot>.<frame:04d>``.
+"""Output names and layers per frame, from the shot's UsdRender.Product (the first product of
+the QcRenderSettingsAPI settings, else of any UsdRender.Settings):
 
-A relative product name is relative to the output folder; the EXR is ``<stem>.exr``, the
-preview ``<stem>.png`` and the sidecar ``<stem>.json``.
+* ``productName`` names the files: its frame tokens (``####``, ``<F>``, ``<F4>``) are
+  expanded; a name without tokens is used as it is for a one-frame shot and gets ``.####``
+  before its extension for a shot of several frames. Without a product: ``<shot>.<frame:04d>``.
+  A relative product name is relative to the output folder; the EXR is ``<stem>.exr``, the
+  preview ``<stem>.png`` and the sidecar ``<stem>.json``.
+* ``orderedVars``: the RenderVars whose ``sourceName`` (a layer, "comp", or a channel,
+  "fresnel.F") the EXR keeps; without them, every layer.
 """
 
 from __future__ import annotations
@@ -12,25 +17,59 @@ import os
 from ..shot import Plate, Shot
 
 
-def product_pattern(shot: Shot) -> str | None:
-    """The first RenderProduct's productName (of the QcRenderSettingsAPI settings, else of any
-    UsdRender.Settings) when it has frame tokens, else None."""
+def _product(shot: Shot):
     from pxr import UsdRender
 
     from .. import schema as qc
 
     stage = shot.stage
+    if stage is None:
+        return None
     settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
     settings.sort(key=lambda p: not bool(qc.RenderSettingsAPI(p)))
     for prim in settings:
         for target in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets():
             product = UsdRender.Product(stage.GetPrimAtPath(target))
-            if not product:
-                continue
-            name = product.GetProductNameAttr().Get()
-            if name and Plate.has_frame_tokens(str(name)):
-                return str(name)
+            if product:
+                return product
     return None
+
+
+def product_pattern(shot: Shot) -> str | None:
+    """The file-name pattern of the shot's RenderProduct (see the module docstring), or None."""
+    product = _product(shot)
+    name = product.GetProductNameAttr().Get() if product else None
+    if not name:
+        return None
+    name = str(name)
+    if Plate.has_frame_tokens(name) or len(shot.frames) <= 1:
+        return name
+    stem, ext = os.path.splitext(name)
+    return f"{stem}.####{ext}"
+
+
+def product_layers(shot: Shot) -> tuple[str, ...] | None:
+    """The ``sourceName`` of every RenderVar in the product's ``orderedVars``, or None (all)."""
+    from pxr import UsdRender
+
+    product = _product(shot)
+    if not product:
+        return None
+    names = []
+    for target in product.GetOrderedVarsRel().GetForwardedTargets():
+        var = UsdRender.Var(shot.stage.GetPrimAtPath(target))
+        source = var.GetSourceNameAttr().Get() if var else None
+        if source:
+            names.append(str(source))
+    return tuple(names) or None
+
+
+def keep_layers(layers: dict, wanted: tuple[str, ...] | None) -> dict:
+    """The channels of ``layers`` (``layer.channel`` names) that ``wanted`` names — a whole layer
+    ("comp") or one channel ("fresnel.F"); all of them when ``wanted`` is None."""
+    if not wanted:
+        return layers
+    return {k: v for k, v in layers.items() if k in wanted or k.split(".", 1)[0] in wanted}
 
 
 def frame_stem(shot: Shot, out_dir: str, time: float, pattern: str | None = None) -> str:

@@ -25,7 +25,7 @@ from ..exceptions import QcusdError
 from ..frames import frame_label, parse_frames
 from ..imageio import EXR_COMPRESSIONS, atomic_path
 from .executors import InProcess, is_worker_death, make_executor
-from .naming import frame_stem, product_pattern
+from .naming import frame_stem, product_layers, product_pattern
 from .progress import Progress
 from .sidecar import check_frame, settings_hash, shot_hash
 from .worker import ChunkTask, ShotJob, one_line, render_chunk
@@ -122,8 +122,9 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
                          "names (expected frame tokens in the RenderProduct's productName)")
     settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
                 "qcusd": __version__}
+    layers = product_layers(shot)
     job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
-                  opts.compression, bool(opts.preview))
+                  opts.compression, bool(opts.preview), layers=layers)
 
     def files_of(t):
         return [stems[t] + ".exr"] + ([stems[t] + ".png"] if opts.preview else [])

@@ -39,6 +39,7 @@ class ShotJob:
     compression: str = "dwaa"
     preview: bool = True
     threads: int | None = None  # Dr.Jit threads per worker process (None: its default, all cores)
+    layers: tuple[str, ...] | None = None  # the RenderProduct's orderedVars (None: every layer)
 
 
 @dataclass
@@ -113,7 +114,7 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
         result = ctx.render(time)
         out_dir, name = os.path.split(stem)
         paths = write_frame(result, ctx.gbuffer, out_dir, name, compression=job.compression,
-                            preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash})
+                            preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers)
         seconds = dict(result.seconds)
         if fresh:
             seconds["setup"] = t1 - t0

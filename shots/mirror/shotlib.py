@@ -346,17 +346,10 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
     rs.CreateSeedAttr(0)
     rs.CreateMirrorLightsAttr(bool(mirror_lights))
     product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    product.CreateProductNameAttr(f"renders/{cfg.name}.exr")
+    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
+    product.CreateProductNameAttr(f"{cfg.name}.####.exr")
     product.CreateCameraRel().SetTargets([cam.GetPath()])
     product.CreateResolutionAttr(Gf.Vec2i(cfg.width, cfg.height))
-    var_paths = []
-    for name, source, dtype in (("comp", "comp", "color4f"), ("refl", "refl", "color4f"), ("refr", "refr", "color4f"),
-                                ("fresnel", "fresnel.F", "float"), ("thickness", "thickness.C", "float")):
-        var = UsdRender.Var.Define(stage, f"/Render/Vars/{name}")
-        var.CreateSourceNameAttr(source)
-        var.CreateDataTypeAttr(dtype)
-        var_paths.append(var.GetPath())
-    product.CreateOrderedVarsRel().SetTargets(var_paths)
     settings.CreateProductsRel().SetTargets([product.GetPath()])
     layer.Save()
 

@@ -795,17 +795,10 @@ def write_usd(path, *, picks, colors, material, torus_local, torus_xform, ground
     rs.CreateAoSamplesAttr(64)
     rs.CreateSeedAttr(0)
     product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    product.CreateProductNameAttr("renders/sunlit_box.exr")
+    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
+    product.CreateProductNameAttr("sunlit_box.####.exr")
     product.CreateCameraRel().SetTargets([cam.GetPath()])
     product.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    var_paths = []
-    for name, source, dtype in (("comp", "comp", "color4f"), ("shadowL0", "shadow.L0", "float"),
-                                ("aoA", "ao.A", "float")):
-        var = UsdRender.Var.Define(stage, f"/Render/Vars/{name}")
-        var.CreateSourceNameAttr(source)
-        var.CreateDataTypeAttr(dtype)
-        var_paths.append(var.GetPath())
-    product.CreateOrderedVarsRel().SetTargets(var_paths)
     settings.CreateProductsRel().SetTargets([product.GetPath()])
     stage.SetMetadata("customLayerData", {"qcusd:generator": "shots/sunlit_box/make_shot.py"})
     layer.Save()

@@ -443,18 +443,10 @@ def write_usd(path, *, sphere_local):
     # which darkens all of the light toward C_A, is kept to the contact region
     rs.CreateAoRadiusAttr(AO_RADIUS)
     product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    product.CreateProductNameAttr("renders/three_lights.exr")
+    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
+    product.CreateProductNameAttr("three_lights.####.exr")
     product.CreateCameraRel().SetTargets([cam.GetPath()])
     product.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    var_paths = []
-    for name, source, dtype in (("comp", "comp", "color4f"), ("shadowL0", "shadow.L0", "float"),
-                                ("shadowL1", "shadow.L1", "float"), ("shadowL2", "shadow.L2", "float"),
-                                ("aoA", "ao.A", "float")):
-        var = UsdRender.Var.Define(stage, f"/Render/Vars/{name}")
-        var.CreateSourceNameAttr(source)
-        var.CreateDataTypeAttr(dtype)
-        var_paths.append(var.GetPath())
-    product.CreateOrderedVarsRel().SetTargets(var_paths)
     settings.CreateProductsRel().SetTargets([product.GetPath()])
     stage.SetMetadata("customLayerData", {"qcusd:generator": "shots/three_lights/make_shot.py"})
     layer.Save()
