@@ -2,7 +2,7 @@
 
     python benchmarks/animated_camera.py [--frames 6]
 
-``shots/sunlit_box`` (1280×720) over frames 1…N, once as it is and once with its camera
+``shots/sunlit_box`` (640×360) over frames 1…N, once as it is and once with its camera
 time-sampled (turning 0.5° and moving 1 cm per frame), rendered in-process. With the camera
 animated every frame reads the shot at its time and rebuilds the G-buffer, proxy mesh and BVH
 (``qcusd.pipeline.ShotContext``); the table shows what that costs per frame.

@@ -208,7 +208,8 @@ def write_exr(path: str, channels: dict[str, np.ndarray], *, half: bool = True,
             with OpenEXR.File(header(compression), data) as f:
                 f.write(tmp)
             return
-        beauty = {k: v for k, v in data.items() if k.split(".")[0] in lossy_layers}
+        # full-float channels (depth, positions) are data: never lossy, even in a lossy layer
+        beauty = {k: v for k, v in data.items() if k.split(".")[0] in lossy_layers and k not in full_float}
         rest = {k: v for k, v in data.items() if k not in beauty}
         parts = [OpenEXR.Part(header(compression), beauty, name="beauty")] if beauty else []
         if rest:

@@ -17,7 +17,7 @@ import numpy as np
 from .exceptions import QcusdError, RenderError
 from .imageio import write_exr, write_png
 from .shot import Shot
-from .values import AOVs, GBuffer, ProxyMesh
+from .values import AOVs, GBuffer, ProxyMesh, Receives
 
 
 @dataclass
@@ -172,7 +172,8 @@ def frame_layers(result: FrameResult, gbuffer: GBuffer) -> dict[str, np.ndarray]
         if img is not None:
             for c, ch in enumerate("RGBA"):
                 layers[f"{name}.{ch}"] = img[..., c]
-    if a.fresnel is not None:
+    secondary = int(Receives.REFLECTION) | int(Receives.REFRACTION)
+    if a.fresnel is not None and np.any(np.asarray(gbuffer.receives) & secondary):  # mirrors or glass
         layers["fresnel.F"] = a.fresnel
     if a.thickness is not None:
         layers["thickness.C"] = a.thickness
