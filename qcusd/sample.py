@@ -347,6 +347,9 @@ def sample_shot(shot_path: str, requests: list[ModelRequest], *, kernel: int | N
         raise SampleError(f"{shot_path}: no QcPlate (expected one to sample colours from)")
     if kernel is not None and (kernel < 1 or kernel % 2 == 0):
         raise SampleError(f"--kernel {kernel}: expected an odd size >= 1")
+    if near is not None and not (0 <= near[0] < shot.plate.width and 0 <= near[1] < shot.plate.height):
+        raise SampleError(f"--near {near[0]:g},{near[1]:g}: outside the {shot.plate.width}x{shot.plate.height} "
+                          "plate (expected a plate pixel)")
     if not (0.0 <= tolerance < 0.5):
         raise SampleError(f"--tolerance {tolerance}: expected a value in [0, 0.5)")
     if margin is not None and margin < 0:

@@ -294,6 +294,11 @@ class _Reader:
         sm_index = {str(p.GetPath()): i for i, p in enumerate(shadow_model_prims)}
         lights = self._read_lights(prims)
         shadow_models = [self._read_shadow_model(p, lights) for p in shadow_model_prims]
+        used = {i for m in shadow_models for i in m.light_indices}
+        for light in lights:
+            if light.kind != "dome" and light.index >= 0 and light.index not in used and self.time == self.frames[0]:
+                self.problems.note(f"<{light.path}>: in no QcShadowModel's qc:lights, so its new shadows change "
+                                   "nothing (add it to a model's qc:lights and sample its 2^n colours: qcusd sample)")
         proxies = self._read_proxies(prims, camera, sm_index)
         materials, objects, mat_of_mesh = self._read_objects(prims, sm_index)
         settings = self._read_settings(prims)
@@ -582,6 +587,12 @@ class _Reader:
         ambient = (np.asarray(ambient_attr.Get(self.tc), dtype=np.float32)
                    if ambient_attr and ambient_attr.HasAuthoredValue() else None)
         region = self._image(sch.GetRegionAttr(), prim, what="region mask")
+        kernel_attr = sch.GetKernelAttr()
+        if kernel_attr and kernel_attr.HasAuthoredValue() and kernel_attr.GetPath() not in self.bad_attrs:
+            k = kernel_attr.Get(self.tc)
+            if k is None or int(k) < 1 or int(k) % 2 == 0:
+                self.problems.add(prim.GetPath(), kernel_attr.GetName(),
+                                  f"{k} (expected an odd size ≥ 1: the n×n sampling window has a centre pixel)")
         if ambient is None:
             self.problems.note(f"<{prim.GetPath()}>: no {qc.Tokens.qcAmbientColor}; the ambient pyramid uses the fully "
                                "shadowed colour F(0…0) instead of a contact colour (Ch. 12.5)")

@@ -310,3 +310,20 @@ def test_usd_syntax_error_names_the_line(tmp_path, capsys):
     bad.write_text('#usda 1.0\ndef Xform "A" {\n  float x = \n}\n')
     code, out, err = run(str(bad), capsys)
     assert code == 2 and "bad.usda:3" in err and "pxrInternal" not in err
+
+
+def test_even_sampling_kernel_is_a_problem(shot, capsys):
+    stage = edit(shot)
+    qc.ShadowModel.Get(stage, "/Shot/ShadowModels/Ground").CreateKernelAttr(4)
+    stage.GetRootLayer().Save()
+    expect_problem(shot, capsys, "</Shot/ShadowModels/Ground>.qc:kernel", "expected an odd size")
+
+
+def test_a_light_in_no_shadow_model_is_noted(shot, capsys):
+    stage = edit(shot)
+    lamp = UsdLux.DistantLight.Define(stage, "/Shot/Lights/Key")
+    qc.LightAPI.Apply(lamp.GetPrim()).CreateIndexAttr(1)
+    stage.GetRootLayer().Save()
+    code, out, err = run(shot, capsys)
+    assert code == 0, err
+    assert "note: </Shot/Lights/Key>: in no QcShadowModel's qc:lights" in out

@@ -75,6 +75,7 @@ def test_hue_saturation_and_mix(tmp_path, capsys):
     (["--mix", "/Shot/Nope"], "no QcBarycentricMaterialAPI"),
     (["--mix-t", "2"], "[0, 1]"),
     (["--swatch", "x.jpg"], ".png"),
+    (["--swatch", "/nonexistent_qcusd_folder/s.png"], "no folder"),
 ])
 def test_bad_input(tmp_path, capsys, extra, msg):
     shot = _shot_with_regions(str(tmp_path))

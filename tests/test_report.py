@@ -91,10 +91,12 @@ def test_report_from_an_exr_as_subprocess(tmp_path):
     (["7"], "not one of the shot's frames"),
     (["1", "-o", "sheet.jpg"], ".png"),
     (["1", "--exr", "missing.exr"], "missing.exr"),
+    (["1", "-o", "nowhere/sheet.png"], "no folder"),
 ])
 def test_bad_input(tmp_path, capsys, argv, msg):
     before = sorted(os.listdir(tmp_path))
-    args = ["report", CAUSTICS] + [a if not a.endswith((".jpg", ".exr")) else str(tmp_path / a) for a in argv]
+    args = ["report", CAUSTICS] + [a if not a.endswith((".jpg", ".exr", "nowhere/sheet.png")) else str(tmp_path / a)
+                                   for a in argv]
     if "-o" not in args:
         args += ["-o", str(tmp_path / "sheet.png")]
     assert main(args) == 2

@@ -204,6 +204,7 @@ def test_json_input_and_reports(tmp_path, capsys):
     (["--layer", "colors.txt"], "expected a .usda"),
     (["--layer", "/nonexistent/dir/colors.usda"], "does not exist"),
     (["--layer", "{shot}"], "exists"),
+    (["--auto", "--near", "99999,5"], "outside the"),
 ])
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, capsys, args, what):
     path = make_plate_shot(str(tmp_path), noise=False)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from qcusd.exceptions import QcusdError
@@ -51,6 +53,9 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
         raise QcusdError(f"--multiply {multiply}: expected finite, non-negative r,g,b")
     if swatch is not None and not str(swatch).lower().endswith(".png"):
         raise QcusdError(f"--swatch {swatch}: expected a .png file name")
+    if swatch is not None and not os.path.isdir(os.path.dirname(os.path.abspath(swatch))):
+        raise QcusdError(f"--swatch {swatch}: no folder {os.path.dirname(os.path.abspath(swatch))} "
+                         "(expected an existing folder)")
     shot = read_shot(shot_path)
     if shot.plate is None:
         shot.problems.raise_first()

@@ -77,6 +77,9 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     shot = shot.at(t)  # an animated camera, proxy or light: the frame's own
     if output is not None and not output.lower().endswith(".png"):
         raise QcusdError(f"-o {output}: expected a .png file name")
+    if output is not None and not os.path.isdir(os.path.dirname(os.path.abspath(output))):
+        raise QcusdError(f"-o {output}: no folder {os.path.dirname(os.path.abspath(output))} "
+                         "(expected an existing folder)")
     plate = shot.plate.pixels(t)
     shape = plate.shape[:2]
     result = None
