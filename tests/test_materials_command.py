@@ -101,3 +101,17 @@ def test_subprocess(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "qcusd", "material", shot, "--material", "rel/path", *ARGS],
                          capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_suspicious_samples_are_warned_about():
+    from qcusd.materials.authoring import _warnings
+    from qcusd.materials.diffuse import DiffuseModel
+
+    fine = {"lit": [0.8, 0.7, 0.6], "shadow": [0.3, 0.3, 0.35], "contact": [0.1, 0.1, 0.12]}
+    model = DiffuseModel.from_samples(*(np.array(fine[k]) for k in ("lit", "shadow", "contact")))
+    assert _warnings(fine, model) == []
+    swapped = dict(fine, contact=[0.9, 0.1, 0.12])  # a contact pixel picked on something bright
+    model = DiffuseModel.from_samples(*(np.array(swapped[k]) for k in ("lit", "shadow", "contact")))
+    w = _warnings(swapped, model)
+    assert any("contact sample is brighter than the shadow one in R" in x for x in w)
+    assert any("leaves [0, 1]" in x for x in w)

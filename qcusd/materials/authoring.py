@@ -105,6 +105,7 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
         "controls_255": {k: [round(float(x) * 255.0, 1) for x in v] for k, v in stored.corners().items()},
         # in the space the method works in (decoded for linear shots)
         "value_c00": {"sampled": rgb_to_hsv(sampled.c00)[2], "new": rgb_to_hsv(model.c00)[2]},
+        "warnings": _warnings(samples, stored),
     }
     if dry_run:
         report["written"] = []
@@ -138,9 +139,27 @@ def format_report(r: dict) -> list[str]:
     names = {"c11": "C(1,1)", "c01": "C(0,1)", "c00": "C(0,0)", "c10": "C(1,0) dummy"}
     for k in ("c11", "c01", "c00", "c10"):
         lines.append(f"  {names[k]:<13} = {_c(r['controls'][k])}  (×255: {tuple(r['controls_255'][k])})")
-    lines.append(f"  HSV value of C(0,0): sampled {r['value_c00']['sampled']:.4f}, new {r['value_c00']['new']:.4f}")
+    space = "decoded (linear), where the method works" if r.get("color_space") == "linear" else "plate encoding"
+    lines.append(f"  HSV value of C(0,0), {space}: sampled {r['value_c00']['sampled']:.4f}, "
+                 f"new {r['value_c00']['new']:.4f}")
+    lines += [f"  warning: {w}" for w in r.get("warnings", [])]
     lines.append("written: " + (", ".join(r["written"]) if r["written"] else "nothing (--dry-run)"))
     return lines
+
+
+def _warnings(samples: dict, stored: DiffuseModel) -> list[str]:
+    """Samples that the Ch. 9.2 model can take but that are probably picked wrong."""
+    out = []
+    lit, shadow, contact = (np.asarray(samples[k], np.float64) for k in ("lit", "shadow", "contact"))
+    for a, b, what in ((shadow, lit, "the shadow sample is brighter than the lit one"),
+                       (contact, shadow, "the contact sample is brighter than the shadow one")):
+        ch = [c for c, x, y in zip("RGB", a, b) if x > y]
+        if ch:
+            out.append(f"{what} in {', '.join(ch)} (expected C(0,0) ≤ C(0,1) ≤ C(1,1): check --lit/--shadow/--contact)")
+    c10 = np.asarray(stored.c10, np.float64)
+    if np.any(c10 < 0) or np.any(c10 > 1):
+        out.append(f"the dummy C(1,0) = C(1,1) − C(0,1) + C(0,0) = {_c(c10)} leaves [0, 1] (the shading will clip)")
+    return out
 
 
 def _c(v) -> str:
