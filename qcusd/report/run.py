@@ -136,7 +136,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     tiles.append(("changed region", changed.astype(np.float32)))
     if output is None:
         output = os.path.join("out", shot.name, f"{shot.frame_name(t)}.report.png")
-    write_png(output, contact_sheet(tiles))
+    write_png(output, contact_sheet(tiles, width=min(360, shape[1])))
 
     mean_diff = [r["mean_difference"] for r in ratios]
     max_diff = [r["max_difference"] for r in ratios]
