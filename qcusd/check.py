@@ -62,18 +62,30 @@ def _later_frames(shot: Shot, times) -> None:
                 shot.problems.add(p.where, p.prop, f"{p.message} (at frame {t:g})")
 
 
-def _decode_plate(shot: Shot, t: float) -> None:
-    """The reader only reads the plate's header: decode the frame's pixels too (a truncated
-    or corrupt file is bad input, not a failing frame)."""
+def _decode_plate(shot: Shot, times) -> None:
+    """The reader only reads the plate's header: decode every plate file of the frames too (a
+    truncated or corrupt file is bad input, not a failing frame)."""
     if shot.plate is None:
         return
     from .exceptions import ImageError
     from .schema import Tokens
 
+    for f in dict.fromkeys(shot.plate.file_at(t) for t in times):
+        try:
+            from .imageio import read_image
+
+            read_image(f, channels=3)
+        except (ImageError, OSError) as exc:
+            shot.problems.add(shot.plate.prim, Tokens.qcFile, f"{exc}")
+
+
+def _render_product(shot: Shot) -> None:
+    from .batch.naming import check_product_layers, product_layers
+
     try:
-        shot.plate.pixels(t)
-    except (ImageError, OSError) as exc:
-        shot.problems.add(shot.plate.prim, Tokens.qcFile, f"{exc}")
+        check_product_layers(product_layers(shot))
+    except QcusdError as exc:
+        shot.problems.add(shot.path, None, str(exc))
 
 
 def run_check(path: str, *, time: float | None = None, out=None) -> int:
@@ -85,7 +97,8 @@ def run_check(path: str, *, time: float | None = None, out=None) -> int:
         shot = shot.read_at(t)
         shot.problems.notes[:0] = [n for n in base.problems.notes if n not in shot.problems.notes]
         _later_frames(shot, [f for f in base.frames if f != t])
-    _decode_plate(shot, t)
+    _decode_plate(shot, [t] if time is not None else shot.frames)
+    _render_product(shot)
     for line in summary_lines(shot, t):
         print(line, file=out)
     for note in shot.problems.notes:

@@ -57,23 +57,26 @@ def _version() -> str:
     return __version__
 
 
-def _terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so that workers are stopped
-    raise KeyboardInterrupt
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM: unwinds like Ctrl-C (workers are stopped), exit status 143."""
+
+
+def _terminate(signum, frame):
+    raise _Terminated
 
 
 def main(argv: list[str] | None = None) -> int:
     import signal
     import threading
 
-    if threading.current_thread() is threading.main_thread():
+    installed = threading.current_thread() is threading.main_thread()
+    if installed:
         previous = signal.signal(signal.SIGTERM, _terminate)
-    else:
-        previous = None
     try:
         return _main(argv)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if installed:
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -86,10 +89,10 @@ def _main(argv: list[str] | None) -> int:
         return int(args.func(args))
     except QcusdError as exc:
         return _error(str(exc))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("qcusd: interrupted (frames already written are complete; --resume renders the rest)",
               file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, _Terminated) else 130
 
 
 if __name__ == "__main__":

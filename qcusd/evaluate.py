@@ -79,7 +79,16 @@ def evaluate(composite: np.ndarray, truth: np.ndarray, plate: np.ndarray,
 
 
 def _load_rgb(path: str, shape=None) -> np.ndarray:
-    img = read_image(path, channels=3)
+    if path.lower().endswith(".exr"):  # a qcusd EXR: its composite is the comp layer, by name
+        from .imageio import read_exr
+
+        chans, _ = read_exr(path)
+        if all(f"comp.{c}" in chans for c in "RGB"):
+            img = np.stack([chans[f"comp.{c}"] for c in "RGB"], -1).astype(np.float32)
+        else:
+            img = read_image(path, channels=3)
+    else:
+        img = read_image(path, channels=3)
     if shape is not None and img.shape[:2] != shape:
         raise ImageError(f"{path}: {img.shape[1]}x{img.shape[0]} differs from the truth's "
                          f"{shape[1]}x{shape[0]} (expected the same resolution)")

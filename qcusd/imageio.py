@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +38,7 @@ def image_info(path: str) -> ImageInfo:
         raise ImageError(f"{path}: no such file")
     inp = _open(path)
     if inp is None:
-        raise ImageError(f"{path}: not a readable image ({oiio.geterror().strip() or 'unknown format'})")
+        raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
     try:
         spec = inp.spec()
         return ImageInfo(path, spec.width, spec.height, tuple(spec.channelnames), str(spec.format))
@@ -51,24 +53,43 @@ def _open(path: str):
 
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
-    return oiio.ImageInput.open(path, config)
+    with _stderr_silenced():  # a damaged header makes libpng print too; ours is the one line
+        return oiio.ImageInput.open(path, config)
+
+
+def _first_line(text: str, default: str) -> str:
+    return next((ln.strip() for ln in str(text or "").splitlines() if ln.strip()), default)
+
+
+_SILENCE_LOCK = threading.Lock()
+_silence = {"depth": 0, "saved": None}
 
 
 @contextlib.contextmanager
 def _stderr_silenced():
-    """Point file descriptor 2 at /dev/null for the duration (C libraries' direct writes)."""
+    """Point file descriptor 2 at /dev/null while C libraries (libpng, libjpeg) may print their
+    own messages. Nested and concurrent uses share one redirection: the first in redirects,
+    the last out restores."""
+    with _SILENCE_LOCK:
+        if _silence["depth"] == 0:
+            try:
+                sys.stderr.flush()
+                saved = os.dup(2)
+                with open(os.devnull, "w") as null:
+                    os.dup2(null.fileno(), 2)
+                _silence["saved"] = saved
+            except (OSError, ValueError):
+                _silence["saved"] = None
+        _silence["depth"] += 1
     try:
-        saved = os.dup(2)
-    except OSError:
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
         yield
     finally:
-        os.dup2(saved, 2)
-        os.close(saved)
+        with _SILENCE_LOCK:
+            _silence["depth"] -= 1
+            if _silence["depth"] == 0 and _silence["saved"] is not None:
+                os.dup2(_silence["saved"], 2)
+                os.close(_silence["saved"])
+                _silence["saved"] = None
 
 
 def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
@@ -80,7 +101,7 @@ def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
     info = image_info(path)
     inp = _open(path)
     if inp is None:
-        raise ImageError(f"{path}: not a readable image ({oiio.geterror().strip() or 'unknown format'})")
+        raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
     try:
         with _stderr_silenced():  # libpng/libjpeg print their own errors; ours is the one line
             pixels = inp.read_image(0, 0, 0, len(info.channels), oiio.FLOAT)
@@ -88,7 +109,7 @@ def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
     finally:
         inp.close()
     if pixels is None:
-        first = next((ln.strip() for ln in str(reason).splitlines() if ln.strip()), "truncated or corrupt data")
+        first = _first_line(reason, "truncated or corrupt data")
         raise ImageError(f"{path}: could not read its pixels ({first}; expected a complete image file)")
     img = np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, -1)
     if channels is not None:

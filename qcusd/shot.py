@@ -590,9 +590,10 @@ class _Reader:
         kernel_attr = sch.GetKernelAttr()
         if kernel_attr and kernel_attr.HasAuthoredValue() and kernel_attr.GetPath() not in self.bad_attrs:
             k = kernel_attr.Get(self.tc)
-            if k is None or int(k) < 1 or int(k) % 2 == 0:
-                self.problems.add(prim.GetPath(), kernel_attr.GetName(),
-                                  f"{k} (expected an odd size ≥ 1: the n×n sampling window has a centre pixel)")
+            if (k is None or int(k) < 1 or int(k) % 2 == 0) and self.time == self.frames[0]:
+                # sampling metadata only (rendering does not use it): qcusd sample refuses it
+                self.problems.note(f"<{prim.GetPath()}>.{kernel_attr.GetName()} = {k}: not an odd size ≥ 1 "
+                                   "(qcusd sample needs --kernel to resample this model)")
         if ambient is None:
             self.problems.note(f"<{prim.GetPath()}>: no {qc.Tokens.qcAmbientColor}; the ambient pyramid uses the fully "
                                "shadowed colour F(0…0) instead of a contact colour (Ch. 12.5)")

@@ -247,7 +247,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig):
-    """SIGTERM or Ctrl-C on ``qcusd render --workers 2``: it ends with status 130 and its pool
+    """SIGTERM or Ctrl-C on ``qcusd render --workers 2``: it ends with status 143 / 130 and its pool
     workers end with it — none goes on rendering the rest of the shot."""
     path, _, _ = anim
     out = tmp_path / "out"
@@ -265,7 +265,7 @@ def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig):
             time.sleep(0.05)
         assert proc.poll() is None and workers, "qcusd render ended before it could be stopped"
         proc.send_signal(sig)
-        assert proc.wait(timeout=60) == 130
+        assert proc.wait(timeout=60) == (143 if sig == signal.SIGTERM else 130)
         assert "interrupted" in proc.stderr.read()
         deadline = time.time() + 20
         while time.time() < deadline and any(_alive(w) for w in workers):
@@ -393,3 +393,46 @@ def test_render_product_names_and_ordered_vars(tmp_path):
     ch, _ = read_exr(str(out / "renders" / "beauty.0002.exr"))
     assert sorted(ch) == ["comp.A", "comp.B", "comp.G", "comp.R", "shadow.L0"]
     assert (out / "renders" / "beauty.0002.png").exists()
+
+
+def test_a_stopped_in_process_render_is_not_retried(anim, tmp_path):
+    """SIGTERM during a one-frame (in-process) render stops it (status 143), rather than being
+    taken for a failing frame and retried."""
+    path, _, _ = anim
+    out = tmp_path / "out"
+    env = dict(os.environ, QCUSD_TEST_FRAME_DELAY="5.0")
+    proc = subprocess.Popen([sys.executable, "-m", "qcusd", "render", path, "-o", str(out), "--frames", "1"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out / "shot.0001.json").exists():
+            assert proc.poll() is None
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)  # during the test delay after the frame
+        assert proc.wait(timeout=60) == 143
+        err = proc.stderr.read()
+        assert "retrying" not in err and "interrupted" in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_an_unknown_ordered_var_is_bad_input(tmp_path, capsys):
+    from pxr import Sdf, UsdRender
+
+    from qcusd.check import run_check
+
+    path = anim_shot(tmp_path / "shot")
+    stage = edit(path)
+    product = UsdRender.Product.Define(stage, "/Render/Products/Beauty")
+    var = UsdRender.Var.Define(stage, "/Render/Vars/color")
+    var.CreateSourceNameAttr("color")
+    product.CreateOrderedVarsRel().AddTarget(var.GetPath())
+    UsdRender.Settings(stage.GetPrimAtPath("/Render/Settings")).CreateProductsRel().SetTargets(
+        [Sdf.Path("/Render/Products/Beauty")])
+    stage.GetRootLayer().Save()
+    out = tmp_path / "out"
+    assert main(["render", path, "-o", str(out), "-q"]) == 2
+    assert "sourceName 'color' names no layer" in capsys.readouterr().err
+    assert not out.exists()
+    assert run_check(path) == 2

@@ -312,11 +312,13 @@ def test_usd_syntax_error_names_the_line(tmp_path, capsys):
     assert code == 2 and "bad.usda:3" in err and "pxrInternal" not in err
 
 
-def test_even_sampling_kernel_is_a_problem(shot, capsys):
+def test_even_sampling_kernel_is_noted(shot, capsys):
     stage = edit(shot)
     qc.ShadowModel.Get(stage, "/Shot/ShadowModels/Ground").CreateKernelAttr(4)
     stage.GetRootLayer().Save()
-    expect_problem(shot, capsys, "</Shot/ShadowModels/Ground>.qc:kernel", "expected an odd size")
+    code, out, err = run(shot, capsys)
+    assert code == 0, err  # sampling metadata: the shot still renders
+    assert "note: </Shot/ShadowModels/Ground>.qc:kernel = 4: not an odd size" in out
 
 
 def test_a_light_in_no_shadow_model_is_noted(shot, capsys):

@@ -130,3 +130,14 @@ def test_render_frames_outside_the_shot_range(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "99 outside the shot's frames 1-3" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_eval_reads_a_qcusd_exrs_comp_layer_by_name(tmp_path):
+    from qcusd.evaluate import _load_rgb
+    from qcusd.imageio import write_exr
+
+    exr = str(tmp_path / "f.exr")
+    z = np.zeros((4, 5), np.float32)
+    write_exr(exr, {"obj.R": z, "obj.G": z, "obj.B": z, "comp.R": z + 0.5, "comp.G": z + 0.25, "comp.B": z + 1},
+              compression="zip")
+    assert np.allclose(_load_rgb(exr)[0, 0], [0.5, 0.25, 1.0])

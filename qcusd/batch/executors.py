@@ -189,6 +189,9 @@ class Dask:
     def shutdown(self, *, abort: bool = False) -> None:
         with self._lock:
             futures, self._futures = list(self._futures.values()), {}
+        if abort:  # tasks still being cancelled as the client closes: their tracebacks are noise
+            for name in ("tornado.application", "asyncio", "distributed"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
         for f in futures:
             f.cancel()
         self.client.close()

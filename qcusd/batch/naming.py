@@ -42,6 +42,9 @@ def product_pattern(shot: Shot) -> str | None:
     if not name:
         return None
     name = str(name)
+    stem, ext = os.path.splitext(name)
+    if ext.lower() in (".png", ".jpg", ".jpeg", ".tif", ".tiff"):  # qcusd writes an EXR (+ a preview)
+        name = stem + ".exr"
     if Plate.has_frame_tokens(name) or len(shot.frames) <= 1:
         return name
     stem, ext = os.path.splitext(name)
@@ -62,6 +65,22 @@ def product_layers(shot: Shot) -> tuple[str, ...] | None:
         if source:
             names.append(str(source))
     return tuple(names) or None
+
+
+#: The layers qcusd writes (qcusd.pipeline.frame_layers), for checking orderedVars up front.
+KNOWN_LAYERS = ("shadow", "ao", "shadowUnder", "aoUnder", "refl", "refr", "fresnel", "thickness", "obj",
+                "objlight", "P", "N", "comp")
+
+
+def check_product_layers(wanted: tuple[str, ...] | None) -> None:
+    """Raise QcusdError for an orderedVars sourceName that names no layer qcusd writes."""
+    from ..exceptions import QcusdError
+
+    bad = [w for w in (wanted or ()) if w.split(".", 1)[0] not in KNOWN_LAYERS]
+    if bad:
+        raise QcusdError(f"RenderProduct orderedVars: sourceName {', '.join(map(repr, bad))} names no layer "
+                         f"qcusd writes (expected one of {', '.join(KNOWN_LAYERS)}, or a channel such as "
+                         "shadow.L0, ao.A, fresnel.F)")
 
 
 def keep_layers(layers: dict, wanted: tuple[str, ...] | None) -> dict:

@@ -25,7 +25,7 @@ from ..exceptions import QcusdError
 from ..frames import frame_label, parse_frames
 from ..imageio import EXR_COMPRESSIONS, atomic_path
 from .executors import InProcess, is_worker_death, make_executor
-from .naming import frame_stem, product_layers, product_pattern
+from .naming import check_product_layers, frame_stem, product_layers, product_pattern
 from .progress import Progress
 from .sidecar import check_frame, settings_hash, shot_hash
 from .worker import ChunkTask, ShotJob, one_line, render_chunk
@@ -79,6 +79,24 @@ def _remove_stale_temporaries(stem: str) -> None:
             pass
 
 
+def _check_plates(shot, times) -> None:
+    """Every plate file the frames read is there and has a readable header; the first frame's
+    is decoded too (the reader saw headers only). Bad input then, before anything is written; a
+    file that turns out corrupt later fails its frame alone."""
+    if not times or shot.plate is None:
+        return
+    from ..exceptions import ImageError, ShotError
+    from ..imageio import image_info
+
+    where = f"<{shot.plate.prim}>.qc:file"
+    try:
+        for f in dict.fromkeys(shot.plate.file_at(t) for t in times):
+            image_info(f)
+        shot.plate.pixels(times[0])
+    except ImageError as exc:
+        raise ShotError(f"{where}: {exc}") from None
+
+
 def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None) -> int:
     """Render a shot's frames; 0 when every frame is complete, 1 when some failed (listed)."""
     from .. import __version__
@@ -98,19 +116,13 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     if shot.animated:  # every frame's camera, proxies and lights read before anything is written
         for t in times:
             shot.at(t)
-    if times and shot.plate is not None:  # the reader saw the plate's header only
-        from ..exceptions import ImageError, ShotError
-
-        try:
-            shot.plate.pixels(times[0])
-        except ImageError as exc:
-            raise ShotError(f"<{shot.plate.prim}>.qc:file: {exc}") from None
     if shot.stage is not None and shot.stage.HasAuthoredTimeCodeRange():
         lo, hi = shot.stage.GetStartTimeCode(), shot.stage.GetEndTimeCode()
         outside = [t for t in times if t < lo or t > hi]
         if outside:
             raise QcusdError(f"--frames: {', '.join(f'{t:g}' for t in outside[:5])} outside the shot's "
                              f"frames {lo:g}-{hi:g} (expected times within the stage's start/end time codes)")
+    _check_plates(shot, times)
     # absolute: remote Dask workers resolve relative paths against their own working folder
     out_dir = os.path.abspath(opts.out_dir or os.path.join("out", shot.name))
     if os.path.exists(out_dir) and not os.path.isdir(out_dir):
@@ -123,6 +135,7 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
                 "qcusd": __version__}
     layers = product_layers(shot)
+    check_product_layers(layers)
     job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
                   opts.compression, bool(opts.preview), layers=layers)
 
@@ -236,6 +249,8 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
             frames, gen, alone = in_flight.pop(fut)
             try:
                 results = fut.result()
+            except (KeyboardInterrupt, SystemExit):  # a stop (Ctrl-C, SIGTERM), not a failing frame
+                raise
             except BaseException as exc:  # noqa: BLE001
                 if not is_worker_death(exc):
                     for t in frames:

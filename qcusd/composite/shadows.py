@@ -157,8 +157,8 @@ def shadow_plate(
     covered pixels next to the edge, the under part's o_u = (o − α o_t)/(1 − α) from the
     pixel's mixed mask value o — and its own ratio r_t, r_u. The under part's share of P is
     w_u = min((1 − α)·F_u(o_u), P), its shadow-model colour; the winner has the rest. So
-    r = r_t + (w_u/P)·(r_u − r_t): each part re-lit on its own, exactly r_t (the plate, when
-    that is 1) where the under part does not change.
+    r = r_t + (w_u/P)·(r_u − r_t): each part re-lit on its own — exactly 1 (the plate, bit for
+    bit) where neither part changes, and r_t where the under part's ratio equals the winner's.
 
     Raises:
         CompositeInputError: (a ValueError) on shape mismatches, a model naming a light that

@@ -38,7 +38,8 @@ def _from_exr(path: str, shape):
     need = ["comp.R", "comp.G", "comp.B", "ao.A", "obj.R", "obj.G", "obj.B", "obj.A"]
     missing = [c for c in need if c not in ch]
     if missing:
-        raise QcusdError(f"{path}: no {', '.join(missing)} (expected an EXR written by qcusd render)")
+        raise QcusdError(f"{path}: no {', '.join(missing)} (expected an EXR written by qcusd render with every "
+                         "layer: a RenderProduct's orderedVars may have left them out)")
     if ch["comp.R"].shape != shape:
         raise QcusdError(f"{path}: {ch['comp.R'].shape[1]}x{ch['comp.R'].shape[0]} (expected the plate's "
                          f"{shape[1]}x{shape[0]})")
