@@ -184,8 +184,8 @@ def open_shot(path: str) -> Shot:
     return shot
 
 
-def read_shot(path: str) -> Shot:
-    """Read a shot, collecting every problem instead of stopping at the first."""
+def open_stage(path: str) -> Usd.Stage:
+    """The shot's USD stage; ShotError naming the file (and USD's reason) when it cannot open."""
     if not os.path.isfile(path):
         raise ShotError(f"{path}: no such file (expected a USD shot)")
     try:
@@ -194,7 +194,12 @@ def read_shot(path: str) -> Shot:
         raise ShotError(f"{path}: cannot open as a USD stage ({_usd_error_reason(str(exc))})") from None
     if stage is None:
         raise ShotError(f"{path}: cannot open as a USD stage")
-    return _Reader(stage, path).read()
+    return stage
+
+
+def read_shot(path: str) -> Shot:
+    """Read a shot, collecting every problem instead of stopping at the first."""
+    return _Reader(open_stage(path), path).read()
 
 
 class _Reader:

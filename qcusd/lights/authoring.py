@@ -11,10 +11,10 @@ import os
 import tempfile
 
 import numpy as np
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, Vt
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, Vt
 
 from qcusd import schema as qc
-from qcusd.exceptions import QcusdError, ShotError
+from qcusd.exceptions import QcusdError
 
 __all__ = [
     "author_distant_light",
@@ -30,15 +30,9 @@ __all__ = [
 
 def open_stage(path: str) -> Usd.Stage:
     """The shot's stage, for editing in memory (see :func:`save_stage`)."""
-    if not os.path.isfile(path):
-        raise ShotError(f"{path}: no such file (expected a USD shot)")
-    try:
-        stage = Usd.Stage.Open(path)
-    except Tf.ErrorException as exc:
-        raise ShotError(f"{path}: cannot open as a USD stage ({str(exc).strip().splitlines()[-1]})") from None
-    if stage is None:
-        raise ShotError(f"{path}: cannot open as a USD stage")
-    return stage
+    from qcusd.shot import open_stage as open_shot_stage
+
+    return open_shot_stage(path)
 
 
 def save_stage(stage: Usd.Stage, path: str) -> None:
