@@ -30,6 +30,10 @@ class FrameResult:
     comp: np.ndarray  # (H, W, 4) premultiplied, α = 1
     obj: np.ndarray  # (H, W, 4) premultiplied
     seconds: dict = field(default_factory=dict)
+    #: the shot has mirrors or glass (a proxy receiving reflection/refraction): the EXR carries
+    #: fresnel.F on every frame of the shot, whether or not that proxy is in view (None: decide
+    #: from the frame's G-buffer)
+    secondary: bool | None = None
 
 
 def frame_seed(time: float) -> int:
@@ -145,7 +149,8 @@ class ShotContext:
         seconds = {"read": t1 - t0, "render": t2 - t1, "composite": t3 - t2}
         if rebuilt:  # an animated camera, proxy or light moved: the read includes the rebuild
             seconds["rebuild"] = sum(self.static_seconds.values())
-        return FrameResult(time, plate, aovs, result.comp, result.obj, seconds)
+        secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in shot.proxies)
+        return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary)
 
 
 # --------------------------------------------------------------------------------------------
@@ -172,8 +177,9 @@ def frame_layers(result: FrameResult, gbuffer: GBuffer) -> dict[str, np.ndarray]
         if img is not None:
             for c, ch in enumerate("RGBA"):
                 layers[f"{name}.{ch}"] = img[..., c]
-    secondary = int(Receives.REFLECTION) | int(Receives.REFRACTION)
-    if a.fresnel is not None and np.any(np.asarray(gbuffer.receives) & secondary):  # mirrors or glass
+    bits = int(Receives.REFLECTION) | int(Receives.REFRACTION)
+    secondary = result.secondary if result.secondary is not None else bool(np.any(np.asarray(gbuffer.receives) & bits))
+    if a.fresnel is not None and secondary:  # mirrors or glass
         layers["fresnel.F"] = a.fresnel
     if a.thickness is not None:
         layers["thickness.C"] = a.thickness
