@@ -69,38 +69,41 @@ def light_path_height(normals: np.ndarray, region: np.ndarray, toward: np.ndarra
 def _walk(n0, n1, inside, ys, xs, u, step):
     """Walk from pixels (ys, xs) along unit image directions u (x right, y up) while inside:
     Σ (N0 u_x + N1 u_y)·step over the steps (= h(p) − h(exit), since ∇h = −N), and whether
-    the walk left through the image's edge."""
+    the walk left through the image's edge.
+
+    The walk of step k samples its midpoint p + (k + ½)·step·u at the nearest pixel and goes on
+    while that and the step's end are inside. Vectorised over the walking pixels, which are
+    compacted as they stop; the slope along each pixel's own direction is read from flat
+    arrays."""
     h, w = inside.shape
-    # pixel-centre coordinates (x = column + 0.5, y up = −(row + 0.5)); rows go down
-    x0, y0 = xs + 0.5, -(ys + 0.5)
-    acc = np.zeros(ys.size)
-    cropped = np.zeros(ys.size, bool)
-    moving = np.hypot(u[:, 0], u[:, 1]) > 0
-    active = moving & inside[ys, xs]
-    k = 0
+    n = ys.size
+    acc = np.zeros(n)
+    cropped = np.zeros(n, bool)
+    inside_f = inside.ravel()
+    n0f, n1f = n0.ravel(), n1.ravel()
+    live = np.nonzero((np.hypot(u[:, 0], u[:, 1]) > 0) & inside[ys, xs])[0]
+    # current midpoint (x right, y down in pixel units) and the half-step/whole-step increments
+    dx, dy = step * u[live, 0], -step * u[live, 1]
+    mx, my = xs[live] + 0.5 + 0.5 * dx, ys[live] + 0.5 + 0.5 * dy
+    ux, uy = u[live, 0], u[live, 1]
     max_steps = int(np.ceil((h + w) / step)) + 2
-    while active.any() and k < max_steps:
-        idx = np.nonzero(active)[0]
-        # the midpoint of step k and the point it ends at
-        mx = x0[idx] + (k + 0.5) * step * u[idx, 0]
-        my = y0[idx] + (k + 0.5) * step * u[idx, 1]
-        ex = x0[idx] + (k + 1.0) * step * u[idx, 0]
-        ey = y0[idx] + (k + 1.0) * step * u[idx, 1]
-        mc, mr = np.floor(mx).astype(np.int64), np.floor(-my).astype(np.int64)
+    for _ in range(max_steps):
+        if live.size == 0:
+            break
+        mc, mr = np.floor(mx).astype(np.int64), np.floor(my).astype(np.int64)
         in_image = (mc >= 0) & (mc < w) & (mr >= 0) & (mr < h)
-        ok = in_image.copy()
-        ok[ok] &= inside[mr[ok], mc[ok]]
+        flat = np.where(in_image, mr * w + mc, 0)
+        ok = in_image & inside_f[flat]
         # h(p) = h(b) − ∫ ∇h·u dl = h(b) + ∫ (N0 u_x + N1 u_y) dl
-        g = np.zeros(idx.size)
-        g[ok] = n0[mr[ok], mc[ok]] * u[idx[ok], 0] + n1[mr[ok], mc[ok]] * u[idx[ok], 1]
-        acc[idx] += np.where(ok, g * step, 0.0)
-        ec, er = np.floor(ex).astype(np.int64), np.floor(-ey).astype(np.int64)
+        acc[live] += np.where(ok, (n0f[flat] * ux + n1f[flat] * uy) * step, 0.0)
+        ex, ey = mx + 0.5 * dx, my + 0.5 * dy
+        ec, er = np.floor(ex).astype(np.int64), np.floor(ey).astype(np.int64)
         end_in_image = (ec >= 0) & (ec < w) & (er >= 0) & (er < h)
-        cropped[idx] |= ~in_image | (ok & ~end_in_image)
-        still = ok & end_in_image
-        still[still] &= inside[er[still], ec[still]]
-        active[idx] = still
-        k += 1
+        cropped[live] |= ~in_image | (ok & ~end_in_image)
+        still = ok & end_in_image & inside_f[np.where(end_in_image, er * w + ec, 0)]
+        if not still.all():
+            live, dx, dy, mx, my, ux, uy = (a[still] for a in (live, dx, dy, mx, my, ux, uy))
+        mx, my = mx + dx, my + dy
     return acc, cropped
 
 
