@@ -25,11 +25,14 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))  # shots/: shotio
+from shotio import affine, mask8, mask16, write_png  # noqa: E402
 
 # --------------------------------------------------------------------------------------
 # The scene (all world units; Y up; ground = the plane y = 0)
@@ -133,13 +136,6 @@ def rot_x(deg):
 def rot_y(deg):
     c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def affine(linear, translation):
-    m = np.eye(4)
-    m[:3, :3] = linear
-    m[:3, 3] = translation
-    return m
 
 
 # The exact IEC 61966-2-1 curves and the HSV conversions are qcusd's own.
@@ -267,22 +263,6 @@ def torus_to_world(points_local):
 # Image I/O (OpenImageIO)
 # --------------------------------------------------------------------------------------
 
-def write_png(path, pixels):
-    import OpenImageIO as oiio
-
-    pixels = np.ascontiguousarray(pixels)
-    if pixels.ndim == 2:
-        pixels = pixels[..., None]
-    fmt = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16}[pixels.dtype]
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
-    spec.attribute("oiio:ColorSpace", "sRGB" if pixels.shape[2] == 3 else "Raw")
-    out = oiio.ImageOutput.create(path)
-    if out is None or not out.open(path, spec):
-        raise RuntimeError(f"{path}: cannot write ({oiio.geterror()})")
-    out.write_image(pixels)
-    out.close()
-
-
 def read_png(path):
     import OpenImageIO as oiio
 
@@ -297,14 +277,6 @@ def read_png(path):
 def encode8(linear):
     """Linear radiance -> 8-bit sRGB like a camera JPEG/PNG; the only clamp of the pipeline."""
     return np.clip(np.round(srgb_encode(linear) * 255.0), 0, 255).astype(np.uint8)
-
-
-def mask16(cov):
-    return np.clip(np.round(cov * 65535.0), 0, 65535).astype(np.uint16)
-
-
-def mask8(cov):
-    return np.clip(np.round(cov * 255.0), 0, 255).astype(np.uint8)
 
 
 # --------------------------------------------------------------------------------------

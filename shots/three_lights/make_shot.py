@@ -33,6 +33,8 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))  # shots/: shotio
+from shotio import affine, mask8, mask16, write_png  # noqa: E402
 
 WIDTH, HEIGHT = 480, 320
 SUPERSAMPLE = 4
@@ -100,13 +102,6 @@ def direction(elevation_deg, azimuth_deg):
     return np.array([math.cos(e) * math.sin(a), math.sin(e), math.cos(e) * math.cos(a)])
 
 
-def affine(linear, translation):
-    m = np.eye(4)
-    m[:3, :3] = linear
-    m[:3, 3] = translation
-    return m
-
-
 def srgb_encode(x):
     x = np.asarray(x, dtype=np.float64)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(np.maximum(x, 0.0031308), 1 / 2.4) - 0.055)
@@ -134,32 +129,8 @@ def usd_camera_matrix():
     return m
 
 
-def write_png(path, pixels):
-    import OpenImageIO as oiio
-
-    pixels = np.ascontiguousarray(pixels)
-    if pixels.ndim == 2:
-        pixels = pixels[..., None]
-    fmt = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16}[pixels.dtype]
-    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
-    spec.attribute("oiio:ColorSpace", "sRGB" if pixels.shape[2] == 3 else "Raw")
-    out = oiio.ImageOutput.create(path)
-    if out is None or not out.open(path, spec):
-        raise RuntimeError(f"{path}: cannot write ({oiio.geterror()})")
-    out.write_image(pixels)
-    out.close()
-
-
 def encode8(linear):
     return np.clip(np.round(srgb_encode(linear) * 255.0), 0, 255).astype(np.uint8)
-
-
-def mask16(cov):
-    return np.clip(np.round(cov * 65535.0), 0, 65535).astype(np.uint16)
-
-
-def mask8(cov):
-    return np.clip(np.round(cov * 255.0), 0, 255).astype(np.uint8)
 
 
 def sphere_mesh():
