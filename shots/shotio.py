@@ -35,3 +35,27 @@ def mask16(cov):
 
 def mask8(cov):
     return np.clip(np.round(cov * 255.0), 0, 255).astype(np.uint8)
+
+
+def author_render_settings(stage, camera, width: int, height: int, name: str):
+    """/Render/Settings (QcRenderSettingsAPI: 256 shadow samples, 64 AO samples, seed 0) with
+    one product /Render/Products/Comp named ``<name>.####.exr`` (qcusd expands the frame tokens;
+    no orderedVars: every AOV is written). Returns the settings' QcRenderSettingsAPI, for the
+    shot's own extra settings."""
+    from pxr import Gf, UsdRender
+
+    from qcusd import schema as qc
+
+    settings = UsdRender.Settings.Define(stage, "/Render/Settings")
+    settings.CreateCameraRel().SetTargets([camera.GetPath()])
+    settings.CreateResolutionAttr(Gf.Vec2i(width, height))
+    rs = qc.RenderSettingsAPI.Apply(settings.GetPrim())
+    rs.CreateShadowSamplesAttr(256)
+    rs.CreateAoSamplesAttr(64)
+    rs.CreateSeedAttr(0)
+    product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
+    product.CreateProductNameAttr(f"{name}.####.exr")
+    product.CreateCameraRel().SetTargets([camera.GetPath()])
+    product.CreateResolutionAttr(Gf.Vec2i(width, height))
+    settings.CreateProductsRel().SetTargets([product.GetPath()])
+    return rs

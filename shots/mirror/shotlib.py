@@ -41,6 +41,7 @@ srgb_encode, srgb_decode = SB.srgb_encode, SB.srgb_decode
 write_png, read_png, encode8, mask8, mask16 = SB.write_png, SB.read_png, SB.encode8, SB.mask8, SB.mask16
 window_all, window_mean, kernel_color = SB.window_all, SB.window_mean, SB.kernel_color
 rgb_to_hsv, hsv_to_rgb, mi_matrix, mitsuba_mesh = SB.rgb_to_hsv, SB.hsv_to_rgb, SB.mi_matrix, SB.mitsuba_mesh
+author_render_settings = SB.author_render_settings  # shots/shotio.py
 
 FOCAL_LENGTH = 50.0
 H_APERTURE = 36.0
@@ -259,7 +260,7 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
               spp=4):
     """shot.usda through qcusd.schema; ``add_proxies(stage, qc, helpers)`` authors the proxies."""
     import qcusd  # noqa: F401
-    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdRender, UsdShade, Vt
+    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade, Vt
     from qcusd import schema as qc
     from qcusd.usdgeom import new_shot_stage
 
@@ -337,20 +338,8 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
     mat.GetPrim().SetCustomDataByKey("qcusd:Cm", c3(material["C_m"]))
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
 
-    settings = UsdRender.Settings.Define(stage, "/Render/Settings")
-    settings.CreateCameraRel().SetTargets([cam.GetPath()])
-    settings.CreateResolutionAttr(Gf.Vec2i(cfg.width, cfg.height))
-    rs = qc.RenderSettingsAPI.Apply(settings.GetPrim())
-    rs.CreateShadowSamplesAttr(256)
-    rs.CreateAoSamplesAttr(64)
-    rs.CreateSeedAttr(0)
+    rs = author_render_settings(stage, cam, cfg.width, cfg.height, cfg.name)
     rs.CreateMirrorLightsAttr(bool(mirror_lights))
-    product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
-    product.CreateProductNameAttr(f"{cfg.name}.####.exr")
-    product.CreateCameraRel().SetTargets([cam.GetPath()])
-    product.CreateResolutionAttr(Gf.Vec2i(cfg.width, cfg.height))
-    settings.CreateProductsRel().SetTargets([product.GetPath()])
     layer.Save()
 
 

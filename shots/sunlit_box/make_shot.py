@@ -32,7 +32,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))  # shots/: shotio
-from shotio import affine, mask8, mask16, write_png  # noqa: E402
+from shotio import affine, author_render_settings, mask8, mask16, write_png  # noqa: E402
 
 # --------------------------------------------------------------------------------------
 # The scene (all world units; Y up; ground = the plane y = 0)
@@ -622,7 +622,7 @@ def object_material(colors, ground_albedo):
 
 def write_usd(path, *, picks, colors, material, torus_local, torus_xform, ground_albedo):
     import qcusd  # noqa: F401  (registers the schemas before any stage exists)
-    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdRender, UsdShade, Vt
+    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade, Vt
     from qcusd import schema as qc
 
     def gf_matrix(m):
@@ -758,20 +758,7 @@ def write_usd(path, *, picks, colors, material, torus_local, torus_xform, ground
     mat.GetPrim().SetCustomDataByKey("qcusd:Cm", c3(material["C_m"]))
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
 
-    # render settings and product
-    settings = UsdRender.Settings.Define(stage, "/Render/Settings")
-    settings.CreateCameraRel().SetTargets([cam.GetPath()])
-    settings.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    rs = qc.RenderSettingsAPI.Apply(settings.GetPrim())
-    rs.CreateShadowSamplesAttr(256)
-    rs.CreateAoSamplesAttr(64)
-    rs.CreateSeedAttr(0)
-    product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
-    product.CreateProductNameAttr("sunlit_box.####.exr")
-    product.CreateCameraRel().SetTargets([cam.GetPath()])
-    product.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    settings.CreateProductsRel().SetTargets([product.GetPath()])
+    author_render_settings(stage, cam, WIDTH, HEIGHT, "sunlit_box")
     stage.SetMetadata("customLayerData", {"qcusd:generator": "shots/sunlit_box/make_shot.py"})
     layer.Save()
     return stage

@@ -34,7 +34,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))  # shots/: shotio
-from shotio import affine, mask8, mask16, write_png  # noqa: E402
+from shotio import affine, author_render_settings, mask8, mask16, write_png  # noqa: E402
 
 WIDTH, HEIGHT = 480, 320
 SUPERSAMPLE = 4
@@ -295,7 +295,7 @@ def geometry_buffers(mi, scene_plate, scene_truth, scene_vis):
 
 def write_usd(path, *, sphere_local):
     import qcusd  # noqa: F401
-    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdRender, UsdShade, Vt
+    from pxr import Gf, Sdf, UsdGeom, UsdLux, UsdShade, Vt
     from qcusd import schema as qc
     from qcusd.usdgeom import new_shot_stage
 
@@ -402,23 +402,11 @@ def write_usd(path, *, sphere_local):
     mat.GetPrim().SetCustomDataByKey("qcusd:groundAlbedo", c3(GROUND_ALBEDO))
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
 
-    settings = UsdRender.Settings.Define(stage, "/Render/Settings")
-    settings.CreateCameraRel().SetTargets([cam.GetPath()])
-    settings.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    rs = qc.RenderSettingsAPI.Apply(settings.GetPrim())
-    rs.CreateShadowSamplesAttr(256)
-    rs.CreateAoSamplesAttr(64)
-    rs.CreateSeedAttr(0)
+    rs = author_render_settings(stage, cam, WIDTH, HEIGHT, "three_lights")
     # the contact shadow's extent (the artist's choice; unset = the sphere's diameter, 0.34 m):
     # the sky is a small part of the floor's light, so the book's pyramid F′A + C′_A(1 − A),
     # which darkens all of the light toward C_A, is kept to the contact region
     rs.CreateAoRadiusAttr(AO_RADIUS)
-    product = UsdRender.Product.Define(stage, "/Render/Products/Comp")
-    # the output names (qcusd expands the frame tokens); no orderedVars: every AOV is written
-    product.CreateProductNameAttr("three_lights.####.exr")
-    product.CreateCameraRel().SetTargets([cam.GetPath()])
-    product.CreateResolutionAttr(Gf.Vec2i(WIDTH, HEIGHT))
-    settings.CreateProductsRel().SetTargets([product.GetPath()])
     stage.SetMetadata("customLayerData", {"qcusd:generator": "shots/three_lights/make_shot.py"})
     layer.Save()
 
