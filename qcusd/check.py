@@ -10,7 +10,8 @@ import sys
 import numpy as np
 
 from .exceptions import QcusdError
-from .shot import Shot, read_shot
+from .limits import MAX_FRAMES
+from .shot import Shot, read_plate, read_shot
 
 
 def summary_lines(shot: Shot, time: float) -> list[str]:
@@ -70,25 +71,36 @@ def _decode_plate(shot: Shot, times) -> None:
     from .exceptions import ImageError
     from .schema import Tokens
 
-    for f in dict.fromkeys(shot.plate.file_at(t) for t in times):
+    for f in shot.plate.files_at(times):
         try:
-            from .imageio import read_image
-
-            read_image(f, channels=3)
+            read_plate(f)
         except (ImageError, OSError) as exc:
             shot.problems.add(shot.plate.prim, Tokens.qcFile, f"{exc}")
 
 
-def _render_product(shot: Shot) -> None:
-    from .batch.naming import check_product_layers, product_layers
+def _render_product(shot: Shot, allow_absolute: bool) -> None:
+    """The product's layers, and its output names confined to the default output folder
+    (``./out/<shot>``, as ``render`` without ``-o``): an escaping name is a problem here too."""
+    import os
 
+    from .batch.naming import check_product_layers, output_stems, product_layers, product_problems
+    from .batch.outputs import check_output_folder
+
+    for problem in product_problems(shot):
+        shot.problems.add(shot.path, None, problem)
     try:
         check_product_layers(product_layers(shot))
     except QcusdError as exc:
         shot.problems.add(shot.path, None, str(exc))
+    frames = shot.frames if len(shot.frames) <= MAX_FRAMES else shot.frames[:1]
+    try:
+        out_dir = check_output_folder(None, os.path.join("out", shot.name))
+        output_stems(shot, out_dir, frames, allow_absolute=allow_absolute)
+    except QcusdError as exc:
+        shot.problems.add(shot.path, None, str(exc))
 
 
-def run_check(path: str, *, time: float | None = None, out=None) -> int:
+def run_check(path: str, *, time: float | None = None, out=None, allow_absolute_output: bool = False) -> int:
     out = out or sys.stdout
     shot = read_shot(path)
     t = shot.frames[0] if time is None else time
@@ -96,9 +108,10 @@ def run_check(path: str, *, time: float | None = None, out=None) -> int:
         base = shot
         shot = shot.read_at(t)
         shot.problems.notes[:0] = [n for n in base.problems.notes if n not in shot.problems.notes]
-        _later_frames(shot, [f for f in base.frames if f != t])
-    _decode_plate(shot, [t] if time is not None else shot.frames)
-    _render_product(shot)
+        if len(base.frames) <= MAX_FRAMES:  # a longer range is noted; its frames are read as rendered
+            _later_frames(shot, [f for f in base.frames if f != t])
+    _decode_plate(shot, [t] if time is not None or len(shot.frames) > MAX_FRAMES else shot.frames)
+    _render_product(shot, allow_absolute_output)
     for line in summary_lines(shot, t):
         print(line, file=out)
     for note in shot.problems.notes:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import ImageError
+from .limits import check_image_size
 
 
 @dataclass(frozen=True)
@@ -35,15 +36,18 @@ def image_info(path: str) -> ImageInfo:
     import OpenImageIO as oiio
 
     if not os.path.isfile(path):
-        raise ImageError(f"{path}: no such file")
+        raise ImageError(f"{path}: no such file" if not os.path.isdir(path) else f"{path}: is a folder (expected an image file)")
     inp = _open(path)
     if inp is None:
         raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
     try:
         spec = inp.spec()
-        return ImageInfo(path, spec.width, spec.height, tuple(spec.channelnames), str(spec.format))
+        info = ImageInfo(path, spec.width, spec.height, tuple(spec.channelnames), str(spec.format))
     finally:
         inp.close()
+    # an untrusted header may claim gigapixels on a few bytes: refuse before decoding anything
+    check_image_size(path, info.width, info.height, len(info.channels))
+    return info
 
 
 def _open(path: str):
@@ -169,21 +173,52 @@ def _file_mode(path: str) -> int:
 
 @contextlib.contextmanager
 def atomic_path(path: str):
-    """Yield a temporary file name beside ``path``; rename it to ``path`` on success only."""
+    """Yield a temporary file name beside ``path``; rename it to ``path`` on success only.
+
+    The file's data reach the disk (fsync) before the rename, so a full disk or a quota the
+    file system reports only then leaves no truncated file under ``path``. A writer library
+    that fails without saying why (OpenEXR, OpenImageIO) while the folder is full or read-only
+    gets an ``OSError`` with that errno (ENOSPC, EROFS) naming ``path``; the temporary file is
+    removed in every case."""
+    import errno
+
     folder = os.path.dirname(os.path.abspath(path)) or "."
     os.makedirs(folder, exist_ok=True)
     stem, ext = os.path.splitext(os.path.basename(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".tmp{ext}", dir=folder)
     os.close(fd)
+
+    def folder_fault(exc: BaseException) -> int | None:
+        """The errno behind a writer library's failure, from its message or the folder's state."""
+        text = str(exc)
+        for code in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EFBIG):
+            if os.strerror(code).lower() in text.lower():
+                return code
+        try:
+            st = os.statvfs(folder)
+        except OSError:
+            return None
+        if st.f_flag & getattr(os, "ST_RDONLY", 1):
+            return errno.EROFS
+        free = st.f_bfree if os.geteuid() == 0 else st.f_bavail
+        if free * st.f_frsize < (64 << 10):  # the failed write used up what was left (tmp still there)
+            return errno.ENOSPC
+        return None
+
     try:
         yield tmp
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
         # mkstemp makes the file 0600; give it the mode an ordinary open() would (or keep the
         # replaced file's), so other users and render accounts can read shots and frames
         os.chmod(tmp, _file_mode(path))
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
+        code = folder_fault(exc) if isinstance(exc, Exception) and not isinstance(exc, OSError) else None
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if code is not None:
+            raise OSError(code, os.strerror(code), path) from exc
         raise
 
 
@@ -277,7 +312,14 @@ def write_png(path: str, rgb: np.ndarray) -> None:
         try:
             if not out.open(tmp, oiio.ImageSpec(w, h, c, oiio.UINT8)):
                 raise ImageError(f"{path}: cannot open for writing ({out.geterror().strip()})")
-            if not out.write_image(np.ascontiguousarray(img)):
-                raise ImageError(f"{path}: write failed ({out.geterror().strip()})")
+            # OpenImageIO's PNG writer reports a short write (a full disk) in geterror() only,
+            # write_image still returning True: check both, or a truncated PNG would be kept
+            ok = out.write_image(np.ascontiguousarray(img))
+            problem = out.geterror().strip()
+            if not ok or problem:
+                raise ImageError(f"{path}: write failed ({_first_line(problem, 'unknown error')})")
         finally:
-            out.close()
+            closed = out.close()
+        problem = out.geterror().strip()
+        if not closed or problem:
+            raise ImageError(f"{path}: write failed ({_first_line(problem, 'cannot close the file')})")

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 from .exceptions import ShotError
+
+_MAX_LINE = 1000  # a shot's values may be megabytes of text; an error line stays readable
 
 
 @dataclass(frozen=True)
@@ -16,8 +19,12 @@ class Problem:
     message: str
 
     def __str__(self) -> str:
-        where = f"<{self.where}>" if self.where.startswith("/") else self.where
-        return f"{where}.{self.prop}: {self.message}" if self.prop else f"{where}: {self.message}"
+        # a prim path in <>, a file path (an absolute one starts with "/" too) as it is
+        prim = self.where.startswith("/") and not os.path.splitext(self.where)[1].startswith(".usd")
+        where = f"<{self.where}>" if prim else self.where
+        text = f"{where}.{self.prop}: {self.message}" if self.prop else f"{where}: {self.message}"
+        text = " ".join(text.split())  # one line, whatever a value's text holds
+        return text if len(text) <= _MAX_LINE else text[:_MAX_LINE - 21] + " … (message shortened)"
 
 
 @dataclass

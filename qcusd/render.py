@@ -15,9 +15,10 @@ def render_shot(path: str, *, out_dir: str | None = None, frames: str | None = N
                 compression: str = "dwaa", preview: bool = True, progress: bool = True, out=None,
                 workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
                 resume: bool = False, retries: int = 1, in_process: bool = False, chunk: int | None = None,
-                err=None) -> int:
+                err=None, allow_absolute_output: bool = False) -> int:
     """The ``qcusd render`` command: 0 when every frame is complete, 1 when some failed."""
     opts = BatchOptions(out_dir=out_dir, frames=frames, spp=spp, compression=compression, preview=preview,
                         resume=resume, retries=retries, workers=workers, scheduler=scheduler,
-                        dask_local=dask_local, in_process=in_process, chunk=chunk, progress=progress)
+                        dask_local=dask_local, in_process=in_process, chunk=chunk, progress=progress,
+                        allow_absolute_output=allow_absolute_output)
     return run_batch(path, opts, out=out, err=err)

@@ -13,13 +13,16 @@ from __future__ import annotations
 import math
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import schema as qc
 from .exceptions import ImageError, ShotError
-from .frames import frame_label
+from .frames import FrameRange, frame_label
+from .domains import qc_domain, usd_domain
+from .limits import MAX_FRAMES, MAX_INDEXED_LIGHTS, MAX_PRIMS, MAX_TIME_CODE
 from .imageio import DEPTH_CHANNELS, image_info, read_channel, read_image, read_matte
 from .problems import Problems
 from .usdgeom import gprim_params, mesh_geometry, mesh_triangles, plate_camera, transform_normals, \
@@ -27,10 +30,10 @@ from .usdgeom import gprim_params, mesh_geometry, mesh_triangles, plate_camera, 
 from .values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, Receives, RenderSettings,
                      ShadowModelSpec)
 
-from pxr import Tf, Usd, UsdGeom, UsdLux, UsdShade  # noqa: E402  (after qcusd registers schemas)
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade  # noqa: E402  (after qcusd registers schemas)
 
 DISTANT_TYPES = ("DistantLight",)
-MAX_SAMPLES = 65535  # the renderer's stratified sampling limit per pixel
+MAX_DEPTH = 1e10  # a decoded depth beyond this (world units) is no data
 SPHERE_TYPES = ("SphereLight",)
 DOME_TYPES = ("DomeLight", "DomeLight_1")
 
@@ -76,9 +79,29 @@ class Plate:
         held = [k for k in keys if k <= time]  # held (step) interpolation, like USD's for assets
         return self.files_by_time[held[-1] if held else keys[0]]
 
+    def files_at(self, times) -> list[str]:
+        """The distinct files that the frames ``times`` read, in order (a plate that is one
+        file, or a long range of held time samples, without walking every frame)."""
+        if not self.pattern and not self.files_by_time:
+            return [self.path]
+        if not self.pattern and len(times) > MAX_FRAMES:
+            return list(dict.fromkeys(self.files_by_time.values()))
+        return list(dict.fromkeys(self.file_at(t) for t in times))
+
     def pixels(self, time: float) -> np.ndarray:
-        """The plate at ``time`` as (H, W, 3) float32 encoded values."""
-        return read_image(self.file_at(time), channels=3)
+        """The plate at ``time`` as (H, W, 3) float32 encoded values; ImageError naming the file
+        and the count when some are NaN or inf (a band of them in an EXR plate)."""
+        return read_plate(self.file_at(time))
+
+
+def read_plate(path: str) -> np.ndarray:
+    """A plate file as (H, W, 3) float32; ImageError naming the file (and the count of bad
+    pixels when some are NaN or inf)."""
+    rgb = read_image(path, channels=3)
+    bad = int(np.count_nonzero(~np.all(np.isfinite(rgb), axis=-1)))
+    if bad:
+        raise ImageError(f"{path}: {bad} NaN/inf pixels (expected finite plate colours)")
+    return rgb
 
 
 @dataclass
@@ -107,7 +130,7 @@ class Shot:
     materials: list[MaterialSpec]
     objects: list[CGObject]
     settings: RenderSettings
-    frames: list[float]
+    frames: FrameRange
     problems: Problems
     stage: Usd.Stage | None = field(default=None, repr=False)
     material_of_mesh: dict[str, int] = field(default_factory=dict)
@@ -188,13 +211,76 @@ def open_stage(path: str) -> Usd.Stage:
     """The shot's USD stage; ShotError naming the file (and USD's reason) when it cannot open."""
     if not os.path.isfile(path):
         raise ShotError(f"{path}: no such file (expected a USD shot)")
+    layers = _layer_files(path)  # held open until the stage has them
     try:
         stage = Usd.Stage.Open(path)
     except Tf.ErrorException as exc:
-        raise ShotError(f"{path}: cannot open as a USD stage ({_usd_error_reason(str(exc))})") from None
+        try:
+            reason = _usd_error_reason(str(exc))
+        except UnicodeDecodeError:  # USD quotes the offending bytes in its message
+            reason = "USD's parser rejected it and quoted bytes that are not UTF-8: the file is not valid text"
+        raise ShotError(f"{path}: cannot open as a USD stage ({reason})") from None
+    except UnicodeDecodeError:
+        raise ShotError(f"{path}: cannot open as a USD stage (not valid UTF-8 text)") from None
     if stage is None:
         raise ShotError(f"{path}: cannot open as a USD stage")
     return stage
+
+
+_MAX_LAYERS = 10_000
+
+
+def _text_layer_problem(path: str) -> str | None:
+    """A text .usda with a NUL byte is no text (USD's parser would take what precedes it)."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if data.startswith(b"#usda") and b"\0" in data:
+        offset = data.index(b"\0")
+        return f"has a NUL byte at offset {offset} (expected USD text)"
+    return None
+
+
+def _layer_files(path: str) -> list:
+    """Every layer the shot's composition reaches (sublayers, references, payloads), opened one
+    by one after checking that each is a regular file: a FIFO or a device named as a sublayer
+    would otherwise block USD's reader for ever. ShotError naming the layer and the asset path."""
+    held, seen = [], set()
+    todo = [(os.path.abspath(path), None, None)]
+    while todo:
+        file, parent, asset = todo.pop()
+        real = os.path.realpath(file)
+        if real in seen:
+            continue  # a cycle (USD reports it) or a shared layer
+        seen.add(real)
+        if len(seen) > _MAX_LAYERS:
+            raise ShotError(f"{path}: more than {_MAX_LAYERS} layers in its composition (expected fewer)")
+        where = path if parent is None else f"{parent}: @{asset}@"
+        try:
+            st = os.stat(real)
+        except OSError:
+            continue  # missing: USD says so when it composes
+        if not stat.S_ISREG(st.st_mode):
+            raise ShotError(f"{where}: {real} is not a regular file (expected a USD layer; a pipe or device "
+                            "would block the reader)")
+        problem = _text_layer_problem(real)
+        if problem:
+            raise ShotError(f"{where}: {real} {problem}")
+        try:
+            layer = Sdf.Layer.FindOrOpen(real)
+        except Tf.ErrorException:
+            continue  # USD reports the parse error when the stage opens
+        except UnicodeDecodeError:
+            raise ShotError(f"{where}: cannot open as a USD layer (not valid UTF-8 text)") from None
+        if layer is None:
+            continue
+        held.append(layer)
+        for dep in layer.GetCompositionAssetDependencies():
+            if dep and "://" not in dep:
+                todo.append((layer.ComputeAbsolutePath(dep), real, dep))
+    return held
 
 
 def read_shot(path: str) -> Shot:
@@ -207,7 +293,7 @@ class _Reader:
         self.stage = stage
         self.path = path
         self.problems = Problems()
-        self.frames = _frames(stage)
+        self.frames = _frames(stage, path, self.problems)
         self.time = float(self.frames[0] if time is None else time)
         self.tc = Usd.TimeCode(self.time)  # numeric: time samples count even without a range
         self.animated: list[str] = []
@@ -218,10 +304,14 @@ class _Reader:
 
     def _asset(self, attr, prim, time=None) -> str | None:
         """Resolved path of an asset attribute, or None (with a problem when authored but bad)."""
-        if not attr or not attr.HasAuthoredValue():
+        if not attr or not attr.HasAuthoredValue() or attr.GetPath() in self.bad_attrs:
             return None
         value = attr.Get(self.tc if time is None else time)
-        if value is None or not value.path:
+        if value is None:
+            return None
+        if not value.path:
+            self.problems.add(prim.GetPath(), attr.GetName(),
+                              "an empty asset path @@ (expected a file, relative to the layer that authors it)")
             return None
         resolved = value.resolvedPath
         if not resolved or not os.path.isfile(resolved):
@@ -247,10 +337,24 @@ class _Reader:
                               f"(expected the plate's {self.width}x{self.height})")
             return None
         try:
-            return read_matte(path)
+            matte = read_matte(path)
         except ImageError as exc:
             self.problems.add(prim.GetPath(), attr.GetName(), f"{exc} (expected a {what} image)")
             return None
+        bad = int(np.count_nonzero(~np.isfinite(matte)))
+        if bad:
+            self.problems.add(prim.GetPath(), attr.GetName(),
+                              f"{bad} NaN/inf pixels in {os.path.basename(path)} (expected a finite {what} image)")
+            return None
+        if not np.any(matte > 0) and self.time == self.frames[0]:
+            self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {os.path.basename(path)} is zero "
+                               f"everywhere (an empty {what}: it selects no pixel)")
+        return matte
+
+    def _has_bad_attrs(self, prim) -> bool:
+        """Whether one of the prim's attributes was reported as of the wrong type or outside
+        its domain (its geometry is then not built from it)."""
+        return any(a.GetPath() in self.bad_attrs for a in prim.GetAuthoredAttributes())
 
     def _targets(self, rel, prim, *, expect: str) -> list[Usd.Prim]:
         if not rel:
@@ -291,7 +395,15 @@ class _Reader:
             self.problems.note(f"<{prim.GetPath()}>: the {what} is animated (re-read per frame{rebuilt})")
 
     def read(self) -> Shot:
-        prims = [p for p in self.stage.Traverse()]
+        prims = []
+        for p in self.stage.Traverse():
+            prims.append(p)
+            if len(prims) > MAX_PRIMS:
+                self.problems.add(self.path, None, f"more than {MAX_PRIMS} prims (expected a shot of at most "
+                                                   f"{MAX_PRIMS}: plate, camera, proxies, lights and CG objects)")
+                prims = prims[:0]
+                break
+        self._check_stage_metadata()
         self._check_properties(prims)
         plate = self._read_plate(prims)
         camera = self._read_camera(plate)
@@ -312,6 +424,20 @@ class _Reader:
             name = os.path.basename(os.path.dirname(os.path.abspath(self.path))) or name
         return Shot(self.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
                     settings, self.frames, self.problems, self.stage, mat_of_mesh, self.animated, self.time)
+
+    # -- stage metadata -----------------------------------------------------------------------
+
+    def _check_stage_metadata(self) -> None:
+        """upAxis, metersPerUnit and the time-code rates: what USD itself would take on trust."""
+        axis = UsdGeom.GetStageUpAxis(self.stage)
+        if axis not in (UsdGeom.Tokens.y, UsdGeom.Tokens.z):
+            self.problems.add(self.path, None, f"upAxis {str(axis)!r} (expected \"Y\" or \"Z\")")
+        values = (("metersPerUnit", UsdGeom.GetStageMetersPerUnit(self.stage)),
+                  ("timeCodesPerSecond", self.stage.GetTimeCodesPerSecond()),
+                  ("framesPerSecond", self.stage.GetFramesPerSecond()))
+        for name, value in values:
+            if not (math.isfinite(value) and value > 0):
+                self.problems.add(self.path, None, f"{name} = {value:g} (expected a finite number > 0)")
 
     # -- property names and types -----------------------------------------------------------
 
@@ -351,6 +477,73 @@ class _Reader:
                 elif isinstance(prop, Usd.Relationship) and attr_def:
                     self.problems.add(prim.GetPath(), name,
                                       f"is a relationship (expected {attr_def.GetTypeName()})")
+            self._check_domains(prim, defined)
+
+    def _check_domains(self, prim, defined) -> None:
+        """Every authored attribute the prim's schema defines: of its type, its tokens among the
+        allowed ones, and every numeric value qcusd reads (default and every time sample) inside
+        its declared domain (:mod:`qcusd.domains`); its xform ops evaluable."""
+        type_name = prim.GetTypeName()
+        for attr in prim.GetAuthoredAttributes():
+            name = attr.GetName()
+            if attr.GetPath() in self.bad_attrs:
+                continue
+            attr_def = defined.GetAttributeDefinition(name) if defined else None
+            if attr_def and not name.startswith(qc.NAMESPACE_PREFIX):  # qc: ones: _check_properties
+                authored = next((spec.typeName for spec in attr.GetPropertyStack(Usd.TimeCode.Default())
+                                 if getattr(spec, "typeName", None) is not None), None)
+                if authored is not None and authored != attr_def.GetTypeName():
+                    self.bad_attrs.add(attr.GetPath())
+                    self.problems.add(prim.GetPath(), name,
+                                      f"has type {authored} (expected {attr_def.GetTypeName()})")
+                    continue
+            times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
+            allowed = attr_def.GetMetadata("allowedTokens") if attr_def else None
+            if allowed:
+                for tc in times:
+                    value = attr.Get(tc)
+                    values = [value] if isinstance(value, str) else list(value or [])
+                    bad = [v for v in values if v not in allowed]
+                    if bad:
+                        when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+                        self.bad_attrs.add(attr.GetPath())
+                        self.problems.add(prim.GetPath(), name, f"{bad[0]!r}{when} (expected one of "
+                                                                f"{', '.join(allowed)})")
+                        break
+                continue
+            domain = qc_domain(name) if name.startswith(qc.NAMESPACE_PREFIX) else usd_domain(type_name, name)
+            if domain is None:
+                continue
+            for tc in times:
+                value = _numeric(attr, tc)
+                if value is None:
+                    continue
+                if not domain.contains(value):
+                    bad = domain.first_outside(value) if isinstance(value, np.ndarray) else value
+                    when = "" if tc.IsDefault() else f" at time {tc.GetValue():g}"
+                    self.bad_attrs.add(attr.GetPath())
+                    self.problems.add(prim.GetPath(), name,
+                                      f"{bad}{when} is outside its domain (expected {domain.text})")
+                    break
+        if prim.IsA(UsdGeom.Xformable):
+            self._check_xform_ops(prim)
+
+    def _check_xform_ops(self, prim) -> None:
+        """The prim's xformOpOrder names ops USD can evaluate, at every time sample (a token
+        where a vector belongs, a garbage op name): a problem, never a traceback later."""
+        xf = UsdGeom.Xformable(prim)
+        order = xf.GetXformOpOrderAttr()
+        try:
+            ops = xf.GetOrderedXformOps()
+            for op in ops:
+                op_attr = op.GetAttr()
+                for t in [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in op_attr.GetTimeSamples()]:
+                    op.GetOpTransform(t)
+        except Tf.ErrorException as exc:
+            self.bad_attrs.add(order.GetPath())
+            self.problems.add(prim.GetPath(), order.GetName(),
+                              f"names xform ops USD cannot evaluate ({_usd_error_reason(_tf_text(exc))}; "
+                              "expected ops such as xformOp:translate of their own types)")
 
     # -- plate and camera -------------------------------------------------------------------
 
@@ -380,7 +573,9 @@ class _Reader:
                 # a plate sequence (plate.####.png, plate.<F4>.png): one file per frame, relative
                 # to the layer that authors qc:file
                 pattern = attr.GetPropertyStack(Usd.TimeCode.Default())[0].layer.ComputeAbsolutePath(value.path)
-                for t in self.frames:
+                # a range too long for one batch: the frames a render names are checked then
+                wanted = self.frames if len(self.frames) <= MAX_FRAMES else self.frames[:1]
+                for t in wanted:
                     f = Plate.expand_frame(pattern, t)
                     if os.path.isfile(f):
                         files[t] = f
@@ -388,7 +583,7 @@ class _Reader:
                         self.problems.add(prim.GetPath(), attr.GetName(),
                                           f"frame {t:g}: {os.path.basename(f)} does not exist (expected one "
                                           f"file per frame of the sequence @{value.path}@)")
-                path = files[min(files)] if len(files) == len(self.frames) else None
+                path = files[min(files)] if len(files) == len(wanted) else None
             else:
                 path = self._asset(attr, prim)
             if path is None and not (attr and attr.HasAuthoredValue()):
@@ -402,6 +597,16 @@ class _Reader:
             self.problems.add(prim.GetPath(), attr.GetName(), f"{exc} (expected a readable image)")
             return None
         self.width, self.height = info.width, info.height
+        if self.time == self.frames[0]:
+            name = os.path.basename(path)
+            if len(info.channels) < 3:
+                self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {name} has {len(info.channels)} channel"
+                                   f"{'s' if len(info.channels) != 1 else ''} {info.channels}: read as a gray plate "
+                                   "(its first channel repeated into R, G and B)")
+            if info.format in ("uint16", "int16", "uint32", "int32"):
+                bits = 16 if "16" in info.format else 32
+                self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {name} is {bits}-bit: its values are read "
+                                   f"as encoded colours in [0, 1] (value / {2 ** bits - 1}), like an 8-bit plate's")
         for t, f in files.items():
             try:
                 fi = image_info(f)
@@ -451,13 +656,18 @@ class _Reader:
         if not targets:
             return plate_camera(None, plate.width, plate.height, self.tc)
         cam = targets[0]
+        if self._has_bad_attrs(cam):  # reported already; projecting with it would divide by 0
+            return plate_camera(None, plate.width, plate.height, self.tc)
         if not cam.IsA(UsdGeom.Camera):
             self.problems.add(prim.GetPath(), rel.GetName(),
                               f"target <{cam.GetPath()}> is a {cam.GetTypeName() or 'typeless prim'} "
                               "(expected a UsdGeom.Camera)")
             return plate_camera(None, plate.width, plate.height, self.tc)
         self._note_animated(cam, "plate camera")
-        camera = plate_camera(cam, plate.width, plate.height, self.tc)
+        try:
+            camera = plate_camera(cam, plate.width, plate.height, self.tc)
+        except Tf.ErrorException:  # an ancestor's xform ops that USD cannot evaluate: reported
+            return plate_camera(None, plate.width, plate.height, self.tc)
         if not (np.all(np.isfinite(camera.cam_to_world)) and np.isfinite(camera.fx) and camera.fx > 0
                 and np.isfinite(camera.fy) and camera.fy > 0):
             self.problems.add(cam.GetPath(), None, "transform, focal length or apertures are not finite and "
@@ -517,6 +727,11 @@ class _Reader:
             else:
                 value = self._value(index_attr, None)
                 spec.index = int(value) if value is not None else -1
+                if value is not None and not 0 <= spec.index < MAX_INDEXED_LIGHTS:
+                    self.problems.add(prim.GetPath(), qc.Tokens.qcLightIndex,
+                                      f"{value} (expected 0…{MAX_INDEXED_LIGHTS - 1}: at most {MAX_INDEXED_LIGHTS} "
+                                      "lights cast distinct shadows, a shadow model holds 2^n colours)")
+                    spec.index = -1
             z_axis = m[:3, 2] / np.linalg.norm(m[:3, 2])
             if spec.kind == "distant":
                 spec.direction = z_axis  # UsdLux: the light emits along −Z, so +Z points to it
@@ -709,6 +924,17 @@ class _Reader:
                     spec.map = decode_depth(raw, float(self._value(mock.GetDepthScaleAttr(), 1.0)),
                                             float(self._value(mock.GetDepthOffsetAttr(), 0.0)),
                                             bool(self._value(mock.GetPerspectiveDepthAttr(), False)))
+                    with np.errstate(invalid="ignore"):
+                        far = spec.map > MAX_DEPTH
+                    spec.map[far] = np.nan  # 1e30 is no distance: no data, like NaN and ≤ 0
+                    if not np.any(np.isfinite(spec.map)):
+                        self.problems.add(path, map_attr.GetName(),
+                                          f"no valid pixel in {os.path.basename(map_path)}: "
+                                          f"{int(np.isnan(raw).sum())} NaN, {int(far.sum())} beyond {MAX_DEPTH:g}, "
+                                          f"the other {int(raw.size - np.isnan(raw).sum() - far.sum())} ≤ 0 after "
+                                          "scale and offset (expected a depth map with data: depth·qc:depthScale "
+                                          "+ qc:depthOffset > 0)")
+                        return None
                 else:
                     rgb = read_image(map_path, channels=3)
                     bad = ~np.isfinite(rgb)
@@ -733,6 +959,8 @@ class _Reader:
                 self.problems.add(path, map_attr.GetName(), f"{exc} (expected a {map_type} map)")
                 return None
             return spec
+        if self._has_bad_attrs(prim):  # a size of the wrong type or outside its domain: reported
+            return None
         kind, params = gprim_params(prim, self.tc)
         if not kind:
             self.problems.add(path, None, f"QcProxyAPI on a {prim.GetTypeName() or 'typeless prim'} "
@@ -786,6 +1014,8 @@ class _Reader:
 
     def _check_mesh(self, prim) -> None:
         """Topology and finiteness of a CG mesh at the first frame, as problems (not tracebacks)."""
+        if self._has_bad_attrs(prim):  # a points/indices attribute of the wrong type: reported
+            return
         mesh = UsdGeom.Mesh(prim)
         points = np.asarray(mesh.GetPointsAttr().Get(self.tc) or [], dtype=np.float64).reshape(-1, 3)
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(self.tc) or [], dtype=np.int64)
@@ -862,14 +1092,26 @@ class _Reader:
                     spp=int(self._value(api.GetSppAttr(), 4)),
                     mirror_lights=bool(self._value(api.GetMirrorLightsAttr(), False)),
                 )
-                for key, attr in (("shadow_samples", api.GetShadowSamplesAttr()),
-                                  ("ao_samples", api.GetAoSamplesAttr()), ("spp", api.GetSppAttr())):
-                    if not 1 <= values[key] <= MAX_SAMPLES:
-                        self.problems.add(prim.GetPath(), attr.GetName(),
-                                          f"{values[key]} (expected 1…{MAX_SAMPLES})")
-                        values[key] = min(max(values[key], 1), MAX_SAMPLES)
+                # the sample counts' domains (qcusd.domains) were checked with every other value
                 return RenderSettings(**values)
         return RenderSettings()
+
+
+def _numeric(attr: Usd.Attribute, tc: Usd.TimeCode):
+    """An attribute's value as a float64 array, None when it has none or is not numeric, or
+    the text "unreadable" when USD cannot give it."""
+    try:
+        value = attr.Get(tc)
+    except Exception:  # noqa: BLE001 - a value USD cannot convert is reported, not raised
+        return "unreadable"
+    if value is None or isinstance(value, (str, bool, Sdf.AssetPath)):
+        return None
+    if isinstance(value, (Gf.Quatf, Gf.Quatd, Gf.Quath)):
+        value = [value.GetReal(), *value.GetImaginary()]
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
 
 
 def _owning_schema(prop_name: str) -> str:
@@ -878,6 +1120,14 @@ def _owning_schema(prop_name: str) -> str:
         if any(p.name == prop_name for p in cls.GetPropertyInfos()):
             return cls.GetSchemaTypeName()
     return "qcusd schema"
+
+
+def _tf_text(exc: Exception) -> str:
+    """A Tf error's text, also when USD quotes bytes that are not UTF-8 in it."""
+    try:
+        return str(exc)
+    except UnicodeDecodeError:
+        return "USD quoted bytes that are not UTF-8"
 
 
 def _usd_error_reason(text: str) -> str:
@@ -908,11 +1158,25 @@ def _might_vary(prim: Usd.Prim) -> bool:
     return False
 
 
-def _frames(stage: Usd.Stage) -> list[float]:
-    """The stage's frames: every integral time code from start to end (one frame, 1, if unset)."""
+def _frames(stage: Usd.Stage, path: str, problems: Problems) -> FrameRange:
+    """The stage's frames: every integral time code from start to end (one frame, 1, if unset),
+    lazily (a range of a billion frames costs nothing until its frames are asked for)."""
     if not stage.HasAuthoredTimeCodeRange():
-        return [1.0]
+        return FrameRange(1.0, 1.0)
     start, end = stage.GetStartTimeCode(), stage.GetEndTimeCode()
+    bad = False
+    for name, value in (("startTimeCode", start), ("endTimeCode", end)):
+        if not math.isfinite(value) or abs(value) > MAX_TIME_CODE:
+            problems.add(path, None, f"{name} = {value:g} (expected a finite time code within ±{MAX_TIME_CODE:g})")
+            bad = True
+    if bad:
+        t = start if math.isfinite(start) and abs(start) <= MAX_TIME_CODE else 1.0
+        return FrameRange(t, t)
     if end < start:
-        return [float(start)]
-    return [float(t) for t in np.arange(start, end + 0.5, 1.0)]
+        problems.add(path, None, f"endTimeCode {end:g} is before startTimeCode {start:g} (expected end ≥ start)")
+        return FrameRange(float(start), float(start))
+    frames = FrameRange(float(start), float(end), 1.0)
+    if len(frames) > MAX_FRAMES:
+        problems.note(f"the stage's range {start:g}-{end:g} has {len(frames)} frames, more than one render batch "
+                      f"takes ({MAX_FRAMES}): render it in parts with --frames; check reads frame {start:g} only")
+    return frames

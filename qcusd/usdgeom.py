@@ -6,7 +6,7 @@ Small pure helpers for the shot reader; each takes a prim (and a time code) and 
 from __future__ import annotations
 
 import numpy as np
-from pxr import Gf, Usd, UsdGeom
+from pxr import Gf, Tf, Usd, UsdGeom
 
 from .values import Camera
 
@@ -17,7 +17,12 @@ def matrix(m: Gf.Matrix4d) -> np.ndarray:
 
 
 def world_matrix(prim: Usd.Prim, time: Usd.TimeCode) -> np.ndarray:
-    return matrix(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time))
+    """The prim's local-to-world matrix; all NaN when USD cannot evaluate an xform op on the way
+    (the shot reader reports the op; callers already refuse a non-finite transform)."""
+    try:
+        return matrix(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time))
+    except Tf.ErrorException:
+        return np.full((4, 4), np.nan)
 
 
 def transform_points(m: np.ndarray, points: np.ndarray) -> np.ndarray:

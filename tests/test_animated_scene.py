@@ -86,15 +86,16 @@ def test_check_notes_what_is_animated(tmp_path):
                for n in shot.problems.notes)
 
 
-def test_a_bad_value_on_one_frame_names_that_frame(tmp_path):
+def test_a_bad_value_on_one_frame_is_refused_up_front_naming_that_time(tmp_path):
     path = _layer(str(tmp_path / "anim.usda"), PRIMS["light"], {1: 0.0, 2: 1.0})
     stage = Usd.Stage.Open(path)
     nan = Gf.Matrix4d(float("nan"))
     stage.GetPrimAtPath(PRIMS["light"]).GetAttribute("xformOp:transform").Set(nan, Usd.TimeCode(3))
     stage.GetRootLayer().Save()
-    shot = open_shot(path)  # frame 1 is fine
-    with pytest.raises(ShotError, match=r"</World/Lights/Sun>.*NaN.*\(at frame 3\)"):
-        shot.at(3.0)
+    # every time sample is checked when the shot is opened (issue 11): frame 1 is fine, but the
+    # shot is not, and the message names the sample's time
+    with pytest.raises(ShotError, match=r"</World/Lights/Sun>.xformOp:transform: nan at time 3 .*expected finite"):
+        open_shot(path)
 
 
 def test_frames_in_any_order_are_bit_identical(tmp_path):
@@ -131,8 +132,8 @@ def test_check_and_render_see_a_problem_on_a_later_frame(tmp_path, capsys):
     stage.GetRootLayer().Save()
     assert run_check(path) == 2
     err = capsys.readouterr().err
-    assert "</World/Lights/Sun>: world transform has NaN/inf" in err and "(at frame 3)" in err
+    assert "</World/Lights/Sun>.xformOp:transform: nan at time 3" in err
     out = tmp_path / "out"
     assert main(["render", path, "-o", str(out), "-q", "--spp", "1"]) == 2
-    assert "(at frame 3)" in capsys.readouterr().err.strip().splitlines()[-1]
+    assert "nan at time 3" in capsys.readouterr().err.strip().splitlines()[-1]
     assert not out.exists() or os.listdir(out) == []  # nothing rendered before the refusal

@@ -13,12 +13,13 @@ import time
 
 import numpy as np
 import pytest
-from pxr import Gf, UsdGeom, Vt
+from pxr import Gf, Sdf, UsdGeom, Vt
 from shotkit import edit, make_shot
 
 from qcusd.batch import BatchOptions, run_batch
 from qcusd.batch.naming import frame_stem
 from qcusd.batch.sidecar import check_frame, settings_hash, shot_hash
+from qcusd import schema as qc
 from qcusd.cli import main
 from qcusd.imageio import read_exr
 from qcusd.shot import open_shot
@@ -27,9 +28,10 @@ FRAMES = 6
 SIZE = (96, 64)
 
 
-def anim_shot(folder, *, nan_frame: int | None = None) -> str:
+def anim_shot(folder, *, corrupt_frame: int | None = None) -> str:
     """A small shot whose cube slides and turns over FRAMES frames (time-sampled xformOps);
-    with ``nan_frame`` one time sample of the cube's points holds a NaN."""
+    with ``corrupt_frame`` the plate is a time-sampled qc:file whose file at that frame is cut
+    short (its header reads, its pixels do not): a frame that fails alone at render time."""
     path = make_shot(str(folder), plate_size=SIZE)
     stage = edit(path)
     stage.SetStartTimeCode(1)
@@ -42,13 +44,16 @@ def anim_shot(folder, *, nan_frame: int | None = None) -> str:
     for f in range(1, FRAMES + 1):
         translate.Set(Gf.Vec3d(-12 + 4 * f, 3 * np.sin(f), 0), f)
         rotate.Set(15.0 * f, f)
-    if nan_frame is not None:
-        points = UsdGeom.Mesh(stage.GetPrimAtPath("/Shot/CG/Object/Cube")).GetPointsAttr()
-        good = np.asarray(points.Get(), dtype=np.float32)
-        bad = good.copy()
-        bad[3] = np.nan
-        for f in (nan_frame - 1, nan_frame, nan_frame + 1):
-            points.Set(Vt.Vec3fArray.FromNumpy(bad if f == nan_frame else good), f)
+    if corrupt_frame is not None:
+        plate = os.path.join(str(folder), "plate.png")
+        data = open(plate, "rb").read()
+        file_attr = qc.Plate(stage.GetPrimAtPath("/Shot/Plate")).GetFileAttr()
+        file_attr.Clear()
+        for f in range(1, FRAMES + 1):
+            name = f"plate_{f}.png"
+            with open(os.path.join(str(folder), name), "wb") as out:
+                out.write(data if f != corrupt_frame else data[:len(data) // 2])
+            file_attr.Set(Sdf.AssetPath(f"./{name}"), f)
     stage.GetRootLayer().Save()
     return path
 
@@ -168,23 +173,40 @@ def test_truncated_exr_is_redone_on_resume(anim, tmp_path, capsys):
     assert_identical(ref, out, names)
 
 
-def test_nan_frame_fails_alone(tmp_path, capsys):
-    path = anim_shot(tmp_path / "shot", nan_frame=4)
+def test_a_failing_frame_fails_alone(tmp_path, capsys):
+    path = anim_shot(tmp_path / "shot", corrupt_frame=4)
     out = tmp_path / "out"
     code = main(["render", path, "-o", str(out), "--workers", "2", "--retries", "1", "-q"])
     captured = capsys.readouterr()
     assert code == 1
     lines = [ln for ln in captured.err.splitlines() if "0004" in ln]
-    assert any("</Shot/CG/Object/Cube>.points: NaN/inf at time 4" in ln for ln in lines)
+    assert any("plate_4.png: could not read its pixels" in ln for ln in lines), captured.err
     assert "qcusd: 1 frame failed: 0004" in captured.err
     status = valid(path, out)
     assert status[4] is not None and all(status[f] is None for f in (1, 2, 3, 5, 6))
     summary = json.loads((out / "shot.summary.json").read_text())
     assert [f["frame"] for f in summary["failed"]] == [4.0]
-    assert "NaN/inf at time 4" in summary["failed"][0]["error"]
+    assert "could not read its pixels" in summary["failed"][0]["error"]
     frame4 = next(f for f in summary["frames"] if f["frame"] == 4.0)
     assert frame4["status"] == "failed" and frame4["attempts"] == 2  # retried once
     assert not (out / "shot.0004.exr").exists()
+
+
+def test_a_nan_in_one_frames_mesh_is_refused_up_front(tmp_path, capsys):
+    """Since issue 11 every time sample is checked when the shot is read: a NaN point at frame 4
+    makes the shot invalid (check and render exit 2, nothing written)."""
+    path = anim_shot(tmp_path / "shot")
+    stage = edit(path)
+    points = UsdGeom.Mesh(stage.GetPrimAtPath("/Shot/CG/Object/Cube")).GetPointsAttr()
+    bad = np.asarray(points.Get(), dtype=np.float32).copy()
+    bad[3] = np.nan
+    points.Set(Vt.Vec3fArray.FromNumpy(bad), 4)
+    stage.GetRootLayer().Save()
+    out = tmp_path / "out"
+    assert main(["render", path, "-o", str(out), "--workers", "2", "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "</Shot/CG/Object/Cube>.points: nan at time 4" in err[0]
+    assert not out.exists() or os.listdir(out) == []
 
 
 def test_kill_9_then_resume(anim, tmp_path):
@@ -244,25 +266,34 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _held(proc, marker, timeout: float = 300.0) -> set[int]:
+    """Wait until a worker holds its frame (QCUSD_TEST_HOLD_FRAME: the render cannot finish by
+    itself, however slow the machine); the render's descendant processes then."""
+    deadline = time.time() + timeout
+    while not marker.exists():
+        assert proc.poll() is None, f"qcusd render ended ({proc.returncode}) before it could be stopped"
+        assert time.time() < deadline, "no worker reached the held frame in time"
+        time.sleep(0.05)
+    return _descendants(proc.pid)
+
+
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
+@pytest.mark.parametrize("held", [1, FRAMES], ids=["first-frame", "last-frame"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig):
+def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig, held):
     """SIGTERM or Ctrl-C on ``qcusd render --workers 2``: it ends with status 143 / 130 and its pool
-    workers end with it — none goes on rendering the rest of the shot."""
+    workers end with it — none goes on rendering the rest of the shot. The signal is sent while a
+    worker holds frame ``held`` (the first, or the last, when the render waits for its final
+    frame), so the render cannot have finished first on a loaded machine."""
     path, _, _ = anim
     out = tmp_path / "out"
-    env = dict(os.environ, QCUSD_TEST_FRAME_DELAY="1.0")
+    marker = tmp_path / "held"
+    env = dict(os.environ, QCUSD_TEST_HOLD_FRAME=str(held), QCUSD_TEST_HOLD_MARKER=str(marker))
     proc = subprocess.Popen([sys.executable, "-m", "qcusd", "render", path, "-o", str(out), "--workers", "2",
                              "--chunk", "1"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
     try:
-        deadline = time.time() + 120
-        workers: set[int] = set()
-        while time.time() < deadline and proc.poll() is None:
-            workers |= _descendants(proc.pid)
-            if any(p.name.endswith(".json") for p in out.glob("*")) if out.exists() else False:
-                break
-            time.sleep(0.05)
+        workers = _held(proc, marker)
         assert proc.poll() is None and workers, "qcusd render ended before it could be stopped"
         proc.send_signal(sig)
         assert proc.wait(timeout=60) == (143 if sig == signal.SIGTERM else 130)
@@ -272,7 +303,40 @@ def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig):
             time.sleep(0.1)
         assert not [w for w in workers if _alive(w)], "worker processes outlived qcusd render"
         done = [p for p in out.glob("shot.*.json") if not p.name.endswith("summary.json")]
-        assert len(done) < FRAMES  # stopped, not finished
+        assert len(done) < FRAMES and not (out / f"shot.{held:04d}.json").exists()  # stopped, not finished
+        assert not (out / "shot.summary.json").exists()
+        assert not [p.name for p in out.iterdir() if ".tmp" in p.name]  # the stopped workers' temporaries
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for w in _descendants(proc.pid):
+            try:
+                os.kill(w, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
+def test_ctrl_c_in_a_terminal_stops_the_render_quietly(anim, tmp_path):
+    """A terminal's Ctrl-C reaches the whole process group, workers included: the render stops
+    (130) with its one 'interrupted' line — no worker traceback, no frame taken for failing."""
+    path, _, _ = anim
+    out = tmp_path / "out"
+    marker = tmp_path / "held"
+    env = dict(os.environ, QCUSD_TEST_HOLD_FRAME="3", QCUSD_TEST_HOLD_MARKER=str(marker))
+    proc = subprocess.Popen([sys.executable, "-m", "qcusd", "render", path, "-o", str(out), "--workers", "2",
+                             "--chunk", "1"], env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        workers = _held(proc, marker)
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+        err = proc.stderr.read()
+        assert "interrupted" in err and "Traceback" not in err and "failed" not in err, err
+        deadline = time.time() + 20
+        while time.time() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.1)
+        assert not [w for w in workers if _alive(w)], "worker processes outlived qcusd render"
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -400,15 +464,13 @@ def test_a_stopped_in_process_render_is_not_retried(anim, tmp_path):
     taken for a failing frame and retried."""
     path, _, _ = anim
     out = tmp_path / "out"
-    env = dict(os.environ, QCUSD_TEST_FRAME_DELAY="5.0")
+    marker = tmp_path / "held"
+    env = dict(os.environ, QCUSD_TEST_HOLD_FRAME="1", QCUSD_TEST_HOLD_MARKER=str(marker))
     proc = subprocess.Popen([sys.executable, "-m", "qcusd", "render", path, "-o", str(out), "--frames", "1"],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.time() + 120
-        while time.time() < deadline and not (out / "shot.0001.json").exists():
-            assert proc.poll() is None
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGTERM)  # during the test delay after the frame
+        _held(proc, marker)
+        proc.send_signal(signal.SIGTERM)  # while the frame is being rendered in this process
         assert proc.wait(timeout=60) == 143
         err = proc.stderr.read()
         assert "retrying" not in err and "interrupted" in err

@@ -250,14 +250,14 @@ def test_too_many_shadow_samples(shot, capsys):
     stage = edit(shot)
     qc.RenderSettingsAPI(stage.GetPrimAtPath("/Render/Settings")).CreateShadowSamplesAttr(100000)
     stage.GetRootLayer().Save()
-    expect_problem(shot, capsys, "</Render/Settings>.qc:render:shadowSamples", "100000", "1…65535")
+    expect_problem(shot, capsys, "</Render/Settings>.qc:render:shadowSamples", "100000", "[1, 65535]")
 
 
 def test_negative_light_angle(shot, capsys):
     stage = edit(shot)
     UsdLux.DistantLight(stage.GetPrimAtPath("/Shot/Lights/Sun")).GetAngleAttr().Set(-2.0)
     stage.GetRootLayer().Save()
-    expect_problem(shot, capsys, "</Shot/Lights/Sun>.inputs:angle", "-2.0")
+    expect_problem(shot, capsys, "</Shot/Lights/Sun>.inputs:angle", "-2 is outside its domain", "[0, 180)")
 
 
 def test_light_index_of_the_wrong_type_is_one_line(shot, capsys):

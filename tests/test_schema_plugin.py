@@ -165,10 +165,13 @@ _QC_NAME = re.compile(r"qc:[A-Za-z0-9_]+(:[A-Za-z0-9_]+)*")
 
 def _python_sources():
     roots = [Path(qcusd.__file__).resolve().parent, REPO / "renderer"]
-    own = Path(qc.__file__).resolve()
+    # schema.py spells the names; domains.py is the one table of their value domains, keyed by
+    # name because tools/gen_schema.py loads it without qcusd to write the domains into the docs
+    # (test_domains checks every key is a schema attribute)
+    own = {Path(qc.__file__).resolve(), Path(qcusd.__file__).resolve().parent / "domains.py"}
     for root in roots:
         for path in sorted(root.rglob("*.py")):
-            if path.resolve() != own:
+            if path.resolve() not in own:
                 yield path
 
 

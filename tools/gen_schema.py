@@ -58,6 +58,42 @@ def _fill_plug_info(text: str) -> str:
     return text
 
 
+def _domains_module():
+    """qcusd/domains.py, loaded by path (importing the qcusd package would register the plugin
+    being generated)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("qcusd_domains", REPO / "qcusd" / "domains.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _add_domains(generated: Path) -> None:
+    """Append "Domain: <text>." to the brief doc (usdGenSchema's userDocBrief) of every attribute qcusd/domains.py declares a domain
+    for: the domain is declared once (there) and shown wherever USD shows the schema's docs."""
+    from pxr import Sdf
+
+    domains = _domains_module().QC_DOMAINS
+    layer = Sdf.Layer.FindOrOpen(str(generated))
+    found = set()
+    for prim in layer.rootPrims:
+        for prop in prim.properties:
+            text = domains.get(prop.name)
+            if text is None:
+                continue
+            found.add(prop.name)
+            data = dict(prop.customData)
+            brief = str(data.get("userDocBrief", "")).rstrip()
+            data["userDocBrief"] = f"{brief} Domain: {text}." if brief else f"Domain: {text}."
+            prop.customData = data
+    missing = sorted(set(domains) - found)
+    if missing:
+        raise RuntimeError(f"qcusd/domains.py declares domains of attributes the schema lacks: {missing}")
+    layer.Save()
+
+
 def generate(output_dir: os.PathLike | str = SCHEMAS_DIR,
              schema: os.PathLike | str = SCHEMA_SOURCE) -> list[Path]:
     """Generate generatedSchema.usda and plugInfo.json for ``schema`` into ``output_dir``.
@@ -84,6 +120,7 @@ def generate(output_dir: os.PathLike | str = SCHEMAS_DIR,
             raise RuntimeError(
                 f"usdGenSchema failed on {schema} (exit {proc.returncode}, missing {missing}):\n"
                 f"{proc.stdout}{proc.stderr}")
+        _add_domains(Path(tmp) / "generatedSchema.usda")
         plug_info = Path(tmp) / "plugInfo.json"
         plug_info.write_text(_fill_plug_info(plug_info.read_text()))
         output_dir.mkdir(parents=True, exist_ok=True)

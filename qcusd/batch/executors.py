@@ -96,9 +96,12 @@ class ProcessPool:
 def _die_with_parent(parent: int) -> None:
     """Pool worker start-up: end this process when the qcusd process that started it dies (a
     killed render must not leave workers rendering on): the kernel's parent-death signal on
-    Linux, and a watchdog thread everywhere."""
+    Linux, and a watchdog thread everywhere. Ctrl-C is the parent's to handle (a terminal sends
+    it to the whole process group): it stops the batch and terminates the workers, which must
+    not take it for a failing frame or die on their own with a traceback each."""
     import signal
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import ctypes
 

@@ -35,6 +35,50 @@ def _product(shot: Shot):
     return None
 
 
+def product_problems(shot: Shot) -> list[str]:
+    """Every RenderSettings' ``products`` target that is no UsdRender.Product (a missing prim,
+    or another kind): the render would otherwise ignore what the shot asks for."""
+    from pxr import UsdRender
+
+    stage = shot.stage
+    out = []
+    if stage is None:
+        return out
+    for prim in stage.Traverse():
+        if not prim.IsA(UsdRender.Settings):
+            continue
+        for target in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets():
+            tp = stage.GetPrimAtPath(target)
+            if not tp or not tp.IsA(UsdRender.Product):
+                kind = "does not exist" if not tp else f"is a {tp.GetTypeName() or 'typeless prim'}"
+                out.append(f"<{prim.GetPath()}>.products: target <{target}> {kind} (expected a UsdRender.Product)")
+    return out
+
+
+def product_where(shot: Shot) -> str:
+    """``</Render/Product>.productName``: where a problem with the output names is, for messages."""
+    product = _product(shot)
+    return f"<{product.GetPath()}>.productName" if product else f"{shot.path}: output name"
+
+
+def output_stems(shot: Shot, out_dir: str, times, *, allow_absolute: bool = False) -> dict[float, str]:
+    """Every frame's output stem, resolved and confined to ``out_dir`` (qcusd.batch.outputs);
+    OutputError naming the RenderProduct's productName and the resolved path otherwise, and
+    when two frames would share a name."""
+    from .outputs import OutputError, confine
+
+    pattern = product_pattern(shot)
+    where = product_where(shot)
+    stems = {}
+    for t in times:
+        stems[t] = confine(out_dir, frame_stem(shot, out_dir, t, pattern), allow_absolute=allow_absolute,
+                           where=where)
+    if len(set(stems.values())) != len(stems):
+        raise OutputError(f"{where}: frames do not get distinct output names (expected frame tokens such as "
+                          "#### in the RenderProduct's productName)")
+    return stems
+
+
 def product_pattern(shot: Shot) -> str | None:
     """The file-name pattern of the shot's RenderProduct (see the module docstring), or None."""
     product = _product(shot)

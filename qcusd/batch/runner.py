@@ -25,7 +25,10 @@ from ..exceptions import QcusdError
 from ..frames import frame_label, parse_frames
 from ..imageio import EXR_COMPRESSIONS, atomic_path
 from .executors import InProcess, is_worker_death, make_executor
-from .naming import check_product_layers, frame_stem, product_layers, product_pattern
+from ..limits import MAX_FRAMES, MAX_WORKERS
+from ..vocabulary import MAX_SAMPLES
+from .naming import check_product_layers, output_stems, product_layers, product_problems
+from .outputs import OutputError, check_output_folder
 from .progress import Progress
 from .sidecar import check_frame, settings_hash, shot_hash
 from .worker import ChunkTask, ShotJob, one_line, render_chunk
@@ -48,23 +51,24 @@ class BatchOptions:
     in_process: bool = False
     chunk: int | None = None  # frames per task (default: from the frame and worker counts)
     progress: bool = True
+    allow_absolute_output: bool = False  # product names may resolve outside out_dir
 
 
 def _check_options(o: BatchOptions) -> None:
     if o.compression not in EXR_COMPRESSIONS:
         raise QcusdError(f"--compression {o.compression!r}: expected one of {', '.join(EXR_COMPRESSIONS)}")
-    if o.spp is not None and o.spp < 1:
-        raise QcusdError(f"--spp {o.spp}: expected ≥ 1")
-    if o.retries is None or o.retries < 0:
-        raise QcusdError(f"--retries {o.retries}: expected ≥ 0")
-    if o.chunk is not None and o.chunk < 1:
-        raise QcusdError(f"chunk {o.chunk}: expected ≥ 1 frames per task")
+    if o.spp is not None and not 1 <= o.spp <= MAX_SAMPLES:
+        raise QcusdError(f"--spp {o.spp}: expected 1…{MAX_SAMPLES}")
+    if o.retries is None or not 0 <= o.retries <= 100:
+        raise QcusdError(f"--retries {o.retries}: expected 0…100")
+    if o.chunk is not None and not 1 <= o.chunk <= MAX_FRAMES:
+        raise QcusdError(f"--chunk {o.chunk}: expected 1…{MAX_FRAMES} frames per task")
     from .executors import check_scheduler_address
 
-    if o.workers is not None and o.workers < 1:
-        raise QcusdError(f"--workers {o.workers}: expected ≥ 1")
-    if o.dask_local is not None and o.dask_local < 1:
-        raise QcusdError(f"--dask-local {o.dask_local}: expected ≥ 1 workers")
+    if o.workers is not None and not 1 <= o.workers <= MAX_WORKERS:
+        raise QcusdError(f"--workers {o.workers}: expected 1…{MAX_WORKERS}")
+    if o.dask_local is not None and not 1 <= o.dask_local <= MAX_WORKERS:
+        raise QcusdError(f"--dask-local {o.dask_local}: expected 1…{MAX_WORKERS} workers")
     if o.scheduler is not None:
         check_scheduler_address(o.scheduler)
 
@@ -108,6 +112,10 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     _check_options(opts)
     shot = open_shot(path)
     if opts.frames is None:
+        if len(shot.frames) > MAX_FRAMES:
+            raise QcusdError(f"{path}: the stage's range {shot.frames[0]:g}-{shot.frames[-1]:g} (startTimeCode, "
+                             f"endTimeCode) has {len(shot.frames)} frames (expected at most {MAX_FRAMES} in one "
+                             "batch: render it in parts with --frames)")
         times = list(shot.frames)
     elif isinstance(opts.frames, str):
         times = parse_frames(opts.frames)
@@ -123,17 +131,18 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
             raise QcusdError(f"--frames: {', '.join(f'{t:g}' for t in outside[:5])} outside the shot's "
                              f"frames {lo:g}-{hi:g} (expected times within the stage's start/end time codes)")
     _check_plates(shot, times)
-    # absolute: remote Dask workers resolve relative paths against their own working folder
-    out_dir = os.path.abspath(opts.out_dir or os.path.join("out", shot.name))
-    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-        raise QcusdError(f"-o {out_dir}: is a file (expected an output folder)")
-    pattern = product_pattern(shot)
-    stems = {t: frame_stem(shot, out_dir, t, pattern) for t in times}
-    if len(set(stems.values())) != len(stems):
-        raise QcusdError(f"{path}: frames {', '.join(frame_label(t) for t in times)} do not get distinct output "
-                         "names (expected frame tokens in the RenderProduct's productName)")
+    # absolute and resolved: remote Dask workers resolve relative paths against their own folder
+    out_dir = check_output_folder(opts.out_dir, os.path.join("out", shot.name))
+    stems = output_stems(shot, out_dir, times, allow_absolute=opts.allow_absolute_output)
+    summary_path = os.path.join(out_dir, f"{shot.name}.summary.json")
+    if os.path.lexists(summary_path) and not os.path.isfile(summary_path):
+        raise OutputError(f"-o {out_dir}: {summary_path} is not a file (expected the batch summary's name free "
+                          "or a file)")
     settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
                 "qcusd": __version__}
+    problems = product_problems(shot)
+    if problems:
+        raise QcusdError(problems[0])
     layers = product_layers(shot)
     check_product_layers(layers)
     job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
@@ -157,47 +166,71 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     del shot  # the stage is not needed any more here (workers open their own)
 
     t_start = _time.perf_counter()
-    executor = make_executor(frames=len(todo), workers=opts.workers, scheduler=opts.scheduler,
-                             dask_local=opts.dask_local, in_process=opts.in_process) if todo else None
-    failed: dict[float, str] = {}
-    finished = False
+    from ..cli import raise_if_stopped
+    from .lock import folder_error, lock_output_folder, output_fault
+    from .sidecar import remove_temporaries
+
+    raise_if_stopped()  # a Ctrl-C swallowed while the shot was read (USD's bindings) stops it here
+    # one render per output folder: a second one refuses here, before starting any worker
+    lock = lock_output_folder(out_dir)
     try:
-        if executor is not None:
-            job = replace(job, threads=executor.threads)
-        os.makedirs(out_dir, exist_ok=True)
-        for t in todo:
-            _remove_stale_temporaries(stems[t])
-        if todo:
-            _run(executor, job, todo, stems, opts, records, failed, complete, err)
-        finished = True
+        executor = make_executor(frames=len(todo), workers=opts.workers, scheduler=opts.scheduler,
+                                 dask_local=opts.dask_local, in_process=opts.in_process) if todo else None
+    except BaseException:
+        lock.release(remove_folder=True)  # a backend that cannot start: nothing written, not even the folder
+        raise
+    try:
+        failed: dict[float, str] = {}
+        finished = False
+        try:
+            if executor is not None:
+                job = replace(job, threads=executor.threads)
+            for t in todo:
+                _remove_stale_temporaries(stems[t])
+            if todo:
+                _run(executor, job, todo, stems, opts, records, failed, complete, err)
+            finished = True
+        finally:
+            backend = (executor.name, executor.workers) if executor is not None else ("nothing to render", 0)
+            if executor is not None:  # interrupted (Ctrl-C, SIGTERM), the output folder failed: stop the workers now
+                executor.shutdown(abort=not finished)
+            if not finished:  # what the stopped workers were writing
+                remove_temporaries(stems[t] for t in todo if t not in records)
+        raise_if_stopped()  # a stop swallowed during the last frames or the pool's shutdown
+        total = _time.perf_counter() - t_start
+        summary = _summary(path, shot_name, job, backend, times, records, failed, total)
+        summary_path = os.path.join(out_dir, f"{shot_name}.summary.json")
+        try:
+            with atomic_path(summary_path) as tmp, open(tmp, "w") as f:
+                json.dump(summary, f, indent=1)
+                f.write("\n")
+        except OSError as exc:
+            if output_fault(exc) is None:
+                raise
+            raise folder_error(out_dir, exc) from None
+        rendered = [r for r in records.values() if r["status"] == "rendered"]
+        timed = [r["seconds"] for r in rendered if r.get("seconds") is not None]
+        per = sum(timed) / len(timed) if timed else 0.0
+        skipped = sum(1 for r in records.values() if r["status"] == "skipped")
+        line = (f"qcusd: rendered {len(rendered)} frame{'s' if len(rendered) != 1 else ''} of {shot_name} to "
+                f"{out_dir} in {total:.1f} s ({per:.2f} s/frame, {backend[0]})")
+        if skipped:
+            line += f", {skipped} complete frame{'s' if skipped != 1 else ''} skipped"
+        raise_if_stopped()  # never a success status for a stopped render
+        print(line, file=out)
+        if failed:
+            print(f"qcusd: {len(failed)} frame{'s' if len(failed) != 1 else ''} failed: "
+                  f"{', '.join(frame_label(t) for t in sorted(failed))} (see {summary_path})", file=err)
+            return EXIT_FAILED_FRAMES
+        return 0
     finally:
-        backend = (executor.name, executor.workers) if executor is not None else ("nothing to render", 0)
-        if executor is not None:  # interrupted (Ctrl-C, SIGTERM): stop the workers at once
-            executor.shutdown(abort=not finished)
-    total = _time.perf_counter() - t_start
-    summary = _summary(path, shot_name, job, backend, times, records, failed, total)
-    summary_path = os.path.join(out_dir, f"{shot_name}.summary.json")
-    with atomic_path(summary_path) as tmp, open(tmp, "w") as f:
-        json.dump(summary, f, indent=1)
-        f.write("\n")
-    rendered = [r for r in records.values() if r["status"] == "rendered"]
-    timed = [r["seconds"] for r in rendered if r.get("seconds") is not None]
-    per = sum(timed) / len(timed) if timed else 0.0
-    skipped = sum(1 for r in records.values() if r["status"] == "skipped")
-    line = (f"qcusd: rendered {len(rendered)} frame{'s' if len(rendered) != 1 else ''} of {shot_name} to {out_dir} "
-            f"in {total:.1f} s ({per:.2f} s/frame, {backend[0]})")
-    if skipped:
-        line += f", {skipped} complete frame{'s' if skipped != 1 else ''} skipped"
-    print(line, file=out)
-    if failed:
-        print(f"qcusd: {len(failed)} frame{'s' if len(failed) != 1 else ''} failed: "
-              f"{', '.join(frame_label(t) for t in sorted(failed))} (see {summary_path})", file=err)
-        return EXIT_FAILED_FRAMES
-    return 0
+        lock.release()
 
 
 def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOptions, records: dict,
          failed: dict, complete, err) -> None:
+    from ..cli import raise_if_stopped
+
     workers = executor.workers
     size = opts.chunk or max(1, min(8, math.ceil(len(todo) / (3 * workers))))
     queue: deque[list[float]] = deque(todo[i:i + size] for i in range(0, len(todo), size))
@@ -245,7 +278,8 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
             while queue and len(in_flight) < window:
                 submit(queue.popleft(), False)
         done, _ = cf.wait(list(in_flight), return_when=cf.FIRST_COMPLETED)
-        for fut in done:
+        raise_if_stopped()  # a Ctrl-C or SIGTERM whose exception was swallowed: stop all the same
+        for fut in sorted(done, key=lambda f: in_flight[f][0][0]):  # in frame order: the first fault is told
             frames, gen, alone = in_flight.pop(fut)
             try:
                 results = fut.result()
@@ -272,6 +306,8 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
                 continue
             for rec in results:
                 t = rec["frame"]
+                if rec.get("fault"):  # the output folder is full, read-only, …: every frame would fail
+                    raise QcusdError(rec["fault"])
                 if rec.get("ok"):
                     records[t] = {"frame": t, "status": "rendered", "stem": stems[t], "seconds": rec["seconds"],
                                   "attempts": attempts[t] + deaths[t] + 1, "worker": rec.get("worker"),

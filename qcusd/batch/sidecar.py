@@ -151,3 +151,27 @@ def check_frame(stem: str, *, frame: float, shot_digest: str, settings_digest: s
         if file_digest(path) != entry.get("blake2b"):
             return f"{os.path.basename(path)} checksum mismatch"
     return None
+
+
+def remove_temporaries(stems) -> None:
+    """Remove the temporary files (:func:`qcusd.imageio.atomic_path` names: ``.<name>.<random>.tmp<ext>``)
+    of these frames' outputs — what stopped workers were writing. One listing per folder."""
+    import re
+
+    by_folder: dict[str, set[str]] = {}
+    for stem in stems:
+        folder, base = os.path.split(os.path.abspath(stem))
+        by_folder.setdefault(folder, set()).add(base)
+    temp = re.compile(r"^\.(?P<base>.+)\.[A-Za-z0-9_]+\.tmp")
+    for folder, bases in by_folder.items():
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            continue
+        for name in names:
+            m = temp.match(name)
+            if m and m.group("base") in bases:
+                try:
+                    os.unlink(os.path.join(folder, name))
+                except OSError:
+                    pass

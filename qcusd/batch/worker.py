@@ -11,10 +11,19 @@ Test hooks (inert unless set; used by tests/test_batch_*.py):
 - ``QCUSD_TEST_CRASH_FRAME=F`` — the worker process ``os._exit``\\ s when it starts frame F; with
   ``QCUSD_TEST_CRASH_ONCE=PATH`` only the first time (PATH is created as the marker).
 - ``QCUSD_TEST_FRAME_DELAY=S`` — sleep S seconds after each frame (to interrupt a batch).
+- ``QCUSD_TEST_HOLD_FRAME=F`` with ``QCUSD_TEST_HOLD_MARKER=PATH`` — when the worker starts
+  frame F it creates PATH and waits while PATH exists (at most 10 minutes): the batch cannot
+  finish by itself, so a test can stop it, or change its output folder, in a known state.
+
+An OSError of the output folder while a frame is written (no space left, quota, read-only,
+permission: :data:`~qcusd.batch.lock.OUTPUT_FAULTS`) would fail every frame alike: the frame's
+record then carries ``fault`` (one line naming the folder), the rest of the chunk is not
+attempted, and the runner stops the batch (exit 2) instead of retrying.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import threading
@@ -95,6 +104,39 @@ def _test_hooks_crash(time: float) -> None:
     os._exit(70)
 
 
+class OutputFault(Exception):
+    """The output folder cannot take the frame (full, read-only, …): not the frame's fault."""
+
+
+@contextlib.contextmanager
+def _writing(stem: str, time: float):
+    """Around a frame's writes: an output-folder OSError becomes :class:`OutputFault`."""
+    from ..frames import frame_label
+    from .lock import output_fault
+
+    try:
+        yield
+    except OSError as exc:
+        reason = output_fault(exc)
+        if reason is None:
+            raise
+        folder = os.path.dirname(os.path.abspath(exc.filename if isinstance(exc.filename, str) else stem))
+        raise OutputFault(f"{folder}: {reason} writing frame {frame_label(time)} (expected a writable output "
+                          "folder with free space; the frames already written are complete and --resume "
+                          "renders the rest)") from exc
+
+
+def _test_hooks_hold(time: float) -> None:
+    hold, marker = os.environ.get("QCUSD_TEST_HOLD_FRAME"), os.environ.get("QCUSD_TEST_HOLD_MARKER")
+    if not hold or not marker or float(hold) != float(time):
+        return
+    with open(marker, "w") as f:
+        f.write(f"{os.getpid()}\n")
+    deadline = _time.monotonic() + 600.0
+    while os.path.exists(marker) and _time.monotonic() < deadline:
+        _time.sleep(0.1)
+
+
 def render_frame(job: ShotJob, time: float, stem: str) -> dict:
     """Render, write and sidecar one frame; a record (never raises for a failing frame)."""
     from ..pipeline import write_frame
@@ -104,24 +146,29 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
     record = {"frame": float(time), "stem": stem, "worker": worker_id(), "ok": False}
     try:
         _test_hooks_crash(time)
-        try:  # the frame is being redone: it is incomplete until its new sidecar exists
-            os.unlink(sidecar_path(stem))
-        except FileNotFoundError:
-            pass
+        _test_hooks_hold(time)
+        with _writing(stem, time):
+            try:  # the frame is being redone: it is incomplete until its new sidecar exists
+                os.unlink(sidecar_path(stem))
+            except FileNotFoundError:
+                pass
         fresh = (job.path, job.shot_hash, job.spp) not in _CONTEXTS
         ctx = shot_context(job, time)
         t1 = _time.perf_counter()
         result = ctx.render(time)
         out_dir, name = os.path.split(stem)
-        paths = write_frame(result, ctx.gbuffer, out_dir, name, compression=job.compression,
-                            preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers)
-        seconds = dict(result.seconds)
-        if fresh:
-            seconds["setup"] = t1 - t0
-        seconds["total"] = _time.perf_counter() - t0
-        write_sidecar(stem, frame=time, shot_path=job.path, shot_digest=job.shot_hash,
-                      settings_digest=job.settings_hash, files=paths, seconds=seconds)
+        with _writing(stem, time):
+            paths = write_frame(result, ctx.gbuffer, out_dir, name, compression=job.compression,
+                                preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers)
+            seconds = dict(result.seconds)
+            if fresh:
+                seconds["setup"] = t1 - t0
+            seconds["total"] = _time.perf_counter() - t0
+            write_sidecar(stem, frame=time, shot_path=job.path, shot_digest=job.shot_hash,
+                          settings_digest=job.settings_hash, files=paths, seconds=seconds)
         record.update(ok=True, first_in_process=fresh)
+    except OutputFault as exc:
+        record["error"] = record["fault"] = str(exc)
     except QcusdError as exc:
         record["error"] = one_line(exc)
     except Exception as exc:  # noqa: BLE001 - any failure of one frame is reported, not fatal
@@ -135,6 +182,12 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
 
 
 def render_chunk(task: ChunkTask) -> list[dict]:
-    """The task every executor runs: the chunk's frames in order, one record per frame."""
+    """The task every executor runs: the chunk's frames in order, one record per frame (up to
+    and including one whose output folder failed: the others would fail alike)."""
+    records = []
     with _LOCK:
-        return [render_frame(task.job, t, stem) for t, stem in task.frames]
+        for t, stem in task.frames:
+            records.append(render_frame(task.job, t, stem))
+            if records[-1].get("fault"):
+                break
+    return records

@@ -23,6 +23,9 @@ def register(sub) -> None:
                    help="retry a failing frame up to N times (default: 1)")
     p.add_argument("--chunk", type=int, default=None, metavar="N",
                    help="frames per task (default: from the frame and worker counts)")
+    p.add_argument("--allow-absolute-output", action="store_true",
+                   help="let the shot's RenderProduct names resolve outside the output folder (absolute "
+                        "paths, '..'); by default a render writes only inside -o")
     p.set_defaults(func=run)
 
 
@@ -32,4 +35,5 @@ def run(args) -> int:
     return render_shot(args.shot, out_dir=args.output, frames=args.frames, spp=args.spp,
                        compression=args.compression, preview=not args.no_preview, progress=not args.quiet,
                        workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
-                       resume=args.resume, retries=args.retries, chunk=args.chunk)
+                       resume=args.resume, retries=args.retries, chunk=args.chunk,
+                       allow_absolute_output=args.allow_absolute_output)

@@ -1,0 +1,39 @@
+"""The token vocabularies and sample limits of qcusd, declared once and free of USD, so that the
+renderer and the compositor (which never import pxr) share them with the schema
+(:mod:`qcusd.schema` re-exports them; tests check they agree with schema.usda's allowedTokens)."""
+
+#: QcMock3D ``qc:mapType``
+MAP_TYPE_DEPTH = "depth"
+MAP_TYPE_NORMAL = "normal"
+MAP_TYPES = (MAP_TYPE_DEPTH, MAP_TYPE_NORMAL)
+
+#: QcMock3D ``qc:normalPositions`` (where a normal map's points lie)
+NORMAL_POSITIONS_PLANE = "plane"
+NORMAL_POSITIONS_POISSON = "poisson"
+NORMAL_POSITIONS_LIGHT_PATH = "lightPath"
+NORMAL_POSITIONS = (NORMAL_POSITIONS_PLANE, NORMAL_POSITIONS_POISSON, NORMAL_POSITIONS_LIGHT_PATH)
+
+#: QcLightAPI ``qc:light:dropoffForm`` (Ch. 12.1)
+DROPOFF_FORM_EXACT = "exact"
+DROPOFF_FORM_LDR = "ldr"
+DROPOFF_FORMS = (DROPOFF_FORM_EXACT, DROPOFF_FORM_LDR)
+
+#: QcPlate ``qc:colorSpace``
+COLOR_SPACE_ENCODED = "encoded"
+COLOR_SPACE_LINEAR = "linear"
+COLOR_SPACES = (COLOR_SPACE_ENCODED, COLOR_SPACE_LINEAR)
+
+#: QcProxyAPI ``qc:proxy:receives`` elements
+RECEIVES_SHADOW = "shadow"
+RECEIVES_AMBIENT = "ambient"
+RECEIVES_REFLECTION = "reflection"
+RECEIVES_REFRACTION = "refraction"
+RECEIVES = (RECEIVES_SHADOW, RECEIVES_AMBIENT, RECEIVES_REFLECTION, RECEIVES_REFRACTION)
+
+#: QcBarycentricMaterialAPI ``qc:model``
+MODEL_DIFFUSE = "diffuse"
+MODEL_SHADOW_MODEL = "shadowModel"
+MODELS = (MODEL_DIFFUSE, MODEL_SHADOW_MODEL)
+
+#: the most samples per pixel of any pass (stratum permutations use 32-bit a·k)
+MAX_SAMPLES = 65535
