@@ -16,6 +16,7 @@ import numpy as np
 
 from .exceptions import ImageError
 from .imageio import read_image
+from .imageops import dilate
 
 CHANGE_THRESHOLD = 3.0 / 255.0
 DILATION = 2
@@ -28,17 +29,6 @@ def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray | None = None) -> float:
         diff = diff[mask]
     mse = float(np.mean(diff)) if diff.size else 0.0
     return math.inf if mse == 0.0 else 10.0 * math.log10(1.0 / mse)
-
-
-def dilate(mask: np.ndarray, radius: int) -> np.ndarray:
-    """Binary dilation by a (2r+1)² square, in numpy."""
-    out = mask.copy()
-    h, w = mask.shape
-    for dy in range(-radius, radius + 1):
-        for dx in range(-radius, radius + 1):
-            src = mask[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)]
-            out[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)] |= src
-    return out
 
 
 def changed_region(truth: np.ndarray, plate: np.ndarray, object_mask: np.ndarray | None) -> np.ndarray:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .exceptions import QcusdError
+from .imageops import box_mean
 
 __all__ = [
     "SampleError", "Sample", "ModelRequest", "parse_combo", "parse_region", "combo_label",
@@ -150,17 +151,7 @@ def _requests_from_json(path: str) -> list[ModelRequest]:
 
 def kernel_means(plate: np.ndarray, k: int) -> np.ndarray:
     """The k×k box mean (H, W, 3) float64 at every pixel whose window fits (NaN elsewhere)."""
-    img = np.asarray(plate, dtype=np.float64)
-    h, w = img.shape[:2]
-    out = np.full(img.shape, np.nan)
-    if h < k or w < k:
-        return out
-    c = np.zeros((h + 1, w + 1) + img.shape[2:])
-    c[1:, 1:] = img.cumsum(0).cumsum(1)
-    s = c[k:, k:] - c[:-k, k:] - c[k:, :-k] + c[:-k, :-k]
-    r = k // 2
-    out[r:r + s.shape[0], r:r + s.shape[1]] = s / (k * k)
-    return out
+    return box_mean(plate, k)
 
 
 def sample_color(means: np.ndarray, rect: tuple[int, int, int, int], k: int, what: str) -> tuple[np.ndarray, tuple[int, int]]:

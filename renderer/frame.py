@@ -45,7 +45,7 @@ from .shadow_pass import ShadowKernel
 
 mi = mitsuba()
 
-MAX_SAMPLES = 65535  # stratum permutations use 32-bit a·k
+from qcusd.vocabulary import MAX_SAMPLES  # noqa: E402  (stratum permutations use 32-bit a·k)
 
 
 def _check_settings(s: RenderSettings) -> None:

@@ -62,7 +62,7 @@ def _vec(v) -> "mi.Vector3f":
     return mi.Vector3f(float(v[0]), float(v[1]), float(v[2]))
 
 
-DROPOFF_FORMS = ("exact", "ldr")
+from qcusd.vocabulary import DROPOFF_FORMS  # noqa: E402,F401  (Ch. 12.1's two forms)
 
 
 def dropoff_factor(d, r, form: str = "exact"):

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from qcusd.backend import mitsuba
+from qcusd.imageops import dilate
 from qcusd.proxy.optics import fresnel_fe, reflect, refract
 from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
 
@@ -129,8 +130,7 @@ class SecondaryPass:
             near = np.zeros(h * w, bool)
             near[self.refr_pixels] = True
             near = near.reshape(h, w)
-            for _ in range(8):
-                near = near | np.roll(near, 1, 0) | np.roll(near, -1, 0) | np.roll(near, 1, 1) | np.roll(near, -1, 1)
+            near = dilate(near, 8, footprint="diamond")  # never wraps around the border
             b = gbuffer.behind
             b = dataclasses.replace(b, proxy_id=np.where(near, b.proxy_id, -1), behind=None)
             self.behind_scene = ProxyScene(build_proxy_mesh(b)).scene

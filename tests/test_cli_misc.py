@@ -13,7 +13,7 @@ import pytest
 from shotkit import make_shot
 
 from qcusd.cli import main
-from qcusd.evaluate import changed_region, dilate, evaluate, psnr
+from qcusd.evaluate import changed_region, evaluate, psnr
 from qcusd.exceptions import QcusdError
 from qcusd.frames import frame_label, parse_frames
 from qcusd.imageio import write_png
@@ -50,13 +50,6 @@ def test_psnr_analytic():
     c = a.copy()
     c[:2] = 0.5
     assert psnr(c, a, mask) == pytest.approx(10 * math.log10(1 / 0.25))
-
-
-def test_dilate_square():
-    m = np.zeros((7, 7), bool)
-    m[3, 3] = True
-    d = dilate(m, 2)
-    assert d.sum() == 25 and d[1:6, 1:6].all()
 
 
 def test_changed_region_and_baselines():

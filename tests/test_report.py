@@ -14,7 +14,7 @@ from shotkit import REPO
 from qcusd.cli import main
 from qcusd.imageio import read_image
 from qcusd.report import (
-    changed_region,
+    predicted_change,
     object_monotonicity,
     outside_proportionality,
     plate_shadow_ratios,
@@ -39,12 +39,12 @@ def test_outside_proportionality_detects_a_non_monotone_change():
     assert outside_proportionality(np.where(changed[..., None], comp, plate ** 0.5), plate, changed)["min"] == 1.0
 
 
-def test_changed_region_and_monotonicity():
+def test_predicted_change_and_monotonicity():
     shadow = np.ones((1, 6, 6), np.float32)
     shadow[0, 2, 2] = 0.0
     ao = np.ones((6, 6), np.float32)
     alpha = np.zeros((6, 6), np.float32)
-    m = changed_region(shadow, ao, alpha, radius=1)
+    m = predicted_change(shadow, ao, alpha, radius=1)
     assert m.sum() == 9 and m[2, 2]
     t = np.linspace(0, 1, 36).reshape(6, 6)
     a = np.full((6, 6), 0.5)

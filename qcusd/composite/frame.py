@@ -45,8 +45,7 @@ __all__ = [
     "COLOR_SPACES", "CompositeResult", "composite_frame", "over_plate", "decode_shadow_model", "decode_material",
 ]
 
-#: The values of ``qc:colorSpace``.
-COLOR_SPACES: tuple[str, ...] = ("encoded", "linear")
+from ..vocabulary import COLOR_SPACES  # noqa: E402  (the values of qc:colorSpace)
 
 
 @dataclass

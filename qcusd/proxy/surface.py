@@ -30,8 +30,7 @@ from .trimesh import intersect_triangles
 __all__ = ["NORMAL_POSITIONS", "ProxySurface", "proxy_surface", "PROXY_KINDS"]
 
 PROXY_KINDS = GPRIM_KINDS + ("mesh", "depth", "normal")
-#: where a normal map's surface points lie (ProxySpec.normal_positions, qc:normalPositions)
-NORMAL_POSITIONS = ("plane", "poisson", "lightPath")
+from ..vocabulary import NORMAL_POSITIONS  # noqa: E402  (ProxySpec.normal_positions, qc:normalPositions)
 
 
 @dataclass

@@ -10,7 +10,7 @@
 """
 
 from .consistency import (
-           changed_region,
+           predicted_change,
            object_monotonicity,
            outside_proportionality,
            plate_shadow_ratios,
@@ -19,5 +19,5 @@ from .consistency import (
 from .run import format_report, run_report
 from .sheet import contact_sheet
 
-__all__ = ["changed_region", "contact_sheet", "format_report", "object_monotonicity", "outside_proportionality",
+__all__ = ["predicted_change", "contact_sheet", "format_report", "object_monotonicity", "outside_proportionality",
            "plate_shadow_ratios", "run_report", "shadow_ratios"]

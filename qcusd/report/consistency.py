@@ -7,23 +7,15 @@ import itertools
 import numpy as np
 
 from qcusd.algebra import qualitative_proportionality
+from qcusd.imageops import box_sum, dilate
+from qcusd.imageops import erode as erode_mask
 
 #: Pairs drawn for the sampled proportionality estimates (exact counts above this are slow).
 MAX_PAIRS = 200_000
 
 
-def _dilate(mask: np.ndarray, r: int) -> np.ndarray:
-    out = mask.copy()
-    h, w = mask.shape
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            out[max(0, dy):h - max(0, -dy), max(0, dx):w - max(0, -dx)] |= \
-                mask[max(0, -dy):h - max(0, dy), max(0, -dx):w - max(0, dx)]
-    return out
-
-
-def changed_region(shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray, *, radius: int = 1,
-                   also: np.ndarray | None = None) -> np.ndarray:
+def predicted_change(shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray, *, radius: int = 1,
+                     also: np.ndarray | None = None) -> np.ndarray:
     """Where the frame may differ from the plate: any light blocked, ambient occluded, the
     object present, or ``also`` (e.g. mirror/glass pixels, whose reflected or refracted scene
     may show the object or its shadow) — from the AOVs, dilated by ``radius`` px."""
@@ -33,7 +25,7 @@ def changed_region(shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray, *,
     m |= np.asarray(ao) < 1.0
     if np.size(shadow):
         m |= np.any(np.asarray(shadow) < 1.0, axis=0)
-    return _dilate(m, radius) if radius > 0 else m
+    return dilate(m, radius) if radius > 0 else m
 
 
 def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.ndarray) -> dict:
@@ -50,22 +42,6 @@ def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.nda
     out["min"] = float(min(fr)) if fr else 1.0
     out["max_abs_difference"] = float(np.max(np.abs(comp[..., :3][keep] - plate[..., :3][keep]))) if keep.any() else 0.0
     return out
-
-
-def _erode(mask: np.ndarray, r: int) -> np.ndarray:
-    return ~_dilate(~mask, r) if r > 0 else mask
-
-
-def _box_sum(img: np.ndarray, r: int) -> np.ndarray:
-    """Sum over the (2r+1)² window at every pixel, the window clipped at the image border."""
-    h, w = img.shape[:2]
-    c = np.zeros((h + 1, w + 1) + img.shape[2:])
-    c[1:, 1:] = img.cumsum(0).cumsum(1)
-    y0 = np.clip(np.arange(h) - r, 0, h)[:, None]
-    y1 = np.clip(np.arange(h) + r + 1, 0, h)[:, None]
-    x0 = np.clip(np.arange(w) - r, 0, w)[None, :]
-    x1 = np.clip(np.arange(w) + r + 1, 0, w)[None, :]
-    return c[y1, x1] - c[y0, x1] - c[y1, x0] + c[y0, x0]
 
 
 def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=None, threshold: float = 0.02,
@@ -93,7 +69,7 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
             states.append((np.ones(region.shape, bool), np.zeros(region.shape, bool)))
         else:
             m = np.asarray(m)
-            states.append((_erode(m >= 1.0 - threshold, erode), _erode(m <= threshold, erode)))
+            states.append((erode_mask(m >= 1.0 - threshold, erode), erode_mask(m <= threshold, erode)))
     rgb = dec(plate[..., :3])
     finite = np.all(np.isfinite(rgb), axis=-1)
     rgb = np.where(finite[..., None], rgb, 0.0)
@@ -108,9 +84,9 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
     lit = select(full)
     if not lit.any():
         return {}
-    weight = _box_sum(lit.astype(np.float64), r)
+    weight = box_sum(lit.astype(np.float64), r)
     with np.errstate(divide="ignore", invalid="ignore"):
-        local_lit = _box_sum(np.where(lit[..., None], rgb, 0.0), r) / weight[..., None]
+        local_lit = box_sum(np.where(lit[..., None], rgb, 0.0), r) / weight[..., None]
     out = {}
     for idx in range(full):
         sel = select(idx) & (weight >= min_pixels - 0.5)

@@ -9,7 +9,7 @@ import numpy as np
 from qcusd.exceptions import QcusdError
 
 from .consistency import (
-    changed_region,
+    predicted_change,
     object_monotonicity,
     outside_proportionality,
     shadow_ratios,
@@ -101,7 +101,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
 
     also = _secondary_receivers(shot, exr, result if exr is None else None, shape)
     also |= _under_changes(exr, result, shape)
-    changed = changed_region(shadow, ao, obj[..., 3], also=also)
+    changed = predicted_change(shadow, ao, obj[..., 3], also=also)
     prop = outside_proportionality(comp, plate, changed)
 
     regions = []
