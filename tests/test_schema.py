@@ -224,8 +224,7 @@ def _stage_with(type_names):
     return stage, [stage.DefinePrim(f"/p{i}", t) for i, t in enumerate(type_names)]
 
 
-PROXY_OK = ["QcMock3D", "Plane", "Cube", "Sphere", "Cylinder", "Cylinder_1", "Cone", "Capsule",
-            "Capsule_1", "Mesh"]
+PROXY_OK = ["QcMock3D", "Plane", "Cube", "Sphere", "Cylinder", "Cylinder_1", "Cone", "Mesh"]
 LIGHT_OK = ["DistantLight", "SphereLight", "DomeLight", "DomeLight_1"]
 ALLOWED = {
     "QcProxyAPI": PROXY_OK,
@@ -235,7 +234,8 @@ ALLOWED = {
     "QcInsertAPI": ["Xform", "Mesh", "Scope", "", "Material"],
 }
 REFUSED = {
-    "QcProxyAPI": ["DistantLight", "SphereLight", "DomeLight", "Xform", "Scope", "Points",
+    # a Capsule has no proxy geometry (qcusd.proxy): the schema refuses what the reader would
+    "QcProxyAPI": ["Capsule", "DistantLight", "SphereLight", "DomeLight", "Xform", "Scope", "Points",
                    "QcPlate", "Material"],
     "QcLightAPI": ["Mesh", "Plane", "RectLight", "DiskLight", "CylinderLight", "QcMock3D"],
     "QcBarycentricMaterialAPI": ["Shader", "Mesh", "NodeGraph"],

@@ -87,7 +87,17 @@ def test_teapot_fancy_variant_changes_geometry(tmp_path):
                   materials=["/Shot/CG/Teapot/Materials/Ceramic", "/Shot/CG/Teapot/Materials/PorcelainFlowers"])
     s = read_shot(shot)
     meshes = s.cg_meshes(s.frames[0])
-    assert sum(len(m.points) for m in meshes) != 1286
+    # the Fancy variant's own meshes, read from the asset with that variant selected: the shot
+    # must show exactly them (not the Utah cage, and not nothing)
+    src = Usd.Stage.Open(TEAPOT)
+    src.GetDefaultPrim().GetVariantSets().GetVariantSet("modelVariant").SetVariantSelection("Fancy")
+    fancy = [UsdGeom.Mesh(p) for p in Usd.PrimRange(src.GetDefaultPrim()) if p.IsA(UsdGeom.Mesh)
+             and UsdGeom.Imageable(p).ComputePurpose() in (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)]
+    assert meshes and len(meshes) == len(fancy)
+    assert sorted(len(m.points) for m in meshes) != [1286]
+    cages = sorted(len(m.GetPointsAttr().Get()) for m in fancy)
+    # subdivided on read (Catmull–Clark) unless a mesh says none: at least the cage's points
+    assert all(n >= c for n, c in zip(sorted(len(m.points) for m in meshes), cages))
 
 
 def test_box_animated_transforms_differ_over_time(tmp_path):
