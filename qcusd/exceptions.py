@@ -27,3 +27,8 @@ class ImageError(QcusdError):
 
 class RenderError(QcusdError):
     """A frame could not be rendered."""
+
+
+class RendererParameterError(RenderError, ValueError):
+    """The renderer was handed a bad parameter (its message names it: ``qc_aov: parameter
+    'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""

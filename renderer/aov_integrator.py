@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from qcusd.backend import mitsuba
+from qcusd.exceptions import RendererParameterError
 
 from .control import illumination_control
 from .lights import ShotLights
@@ -20,14 +21,14 @@ import drjit as dr  # noqa: E402
 def _int_param(props, name: str, default: int, minimum: int) -> int:
     value = props.get(name, default)
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"qc_aov: parameter '{name}' must be an integer >= {minimum}, got {value!r}")
+        raise RendererParameterError(f"qc_aov: parameter '{name}' must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
 def _float_param(props, name: str, default: float, minimum: float) -> float:
     value = props.get(name, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (float(value) >= minimum):
-        raise ValueError(f"qc_aov: parameter '{name}' must be a number >= {minimum}, got {value!r}")
+        raise RendererParameterError(f"qc_aov: parameter '{name}' must be a number >= {minimum}, got {value!r}")
     return float(value)
 
 
@@ -127,7 +128,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         (cos θ0, cos θ1) of the lights and, optionally, (cos θ0, cos θ1) of the hemispherical
         light — ``shape_range`` is (S, 2) or (S, 4); the ambient range defaults to (−1, 1)."""
         if not (ao_radius >= 0.0):
-            raise ValueError(f"qc_aov: 'ao_radius' must be >= 0, got {ao_radius!r}")
+            raise RendererParameterError(f"qc_aov: 'ao_radius' must be >= 0, got {ao_radius!r}")
         shape_material = np.asarray(shape_material, dtype=np.int32).reshape(-1)
         shape_range = np.asarray(shape_range, dtype=np.float32)
         if shape_range.size and shape_range.shape[-1] == 4:
@@ -137,7 +138,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
             shape_range = np.concatenate([shape_range, np.tile(np.float32([-1.0, 1.0]), (len(shape_range), 1))],
                                          axis=1)
         if len(shape_range) != len(shape_material):
-            raise ValueError("qc_aov: 'shape_range' needs one range row per shape")
+            raise RendererParameterError("qc_aov: 'shape_range' needs one range row per shape")
         self.casters = casters
         self.casters_set = True
         self.ao_radius = float(ao_radius)

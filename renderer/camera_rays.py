@@ -11,6 +11,7 @@ import numpy as np
 
 from qcusd.backend import mitsuba
 from qcusd.values import Camera
+from qcusd.exceptions import RendererParameterError
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402
@@ -46,7 +47,7 @@ def camera_rays(camera: Camera, px, py) -> "mi.Ray3f":
         f = camera.forward
         d = dr.zeros(mi.Vector3f, dr.width(px)) + mi.Vector3f(float(f[0]), float(f[1]), float(f[2]))
     else:
-        raise ValueError(f"Camera.projection must be 'perspective' or 'orthographic', got {camera.projection!r}")
+        raise RendererParameterError(f"Camera.projection must be 'perspective' or 'orthographic', got {camera.projection!r}")
     return mi.Ray3f(o, d)
 
 

@@ -46,17 +46,18 @@ from .shadow_pass import ShadowKernel
 mi = mitsuba()
 
 from qcusd.vocabulary import MAX_SAMPLES  # noqa: E402  (stratum permutations use 32-bit a·k)
+from qcusd.exceptions import RendererParameterError
 
 
 def _check_settings(s: RenderSettings) -> None:
     for name in ("shadow_samples", "ao_samples", "spp"):
         v = getattr(s, name)
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0 or v > MAX_SAMPLES:
-            raise ValueError(f"RenderSettings.{name} must be an integer in [0, {MAX_SAMPLES}], got {v!r}")
+            raise RendererParameterError(f"RenderSettings.{name} must be an integer in [0, {MAX_SAMPLES}], got {v!r}")
     if s.spp < 1:
-        raise ValueError(f"RenderSettings.spp must be >= 1, got {s.spp!r}")
+        raise RendererParameterError(f"RenderSettings.spp must be >= 1, got {s.spp!r}")
     if not (float(s.ao_radius) >= 0.0) or not np.isfinite(s.ao_radius):
-        raise ValueError(f"RenderSettings.ao_radius must be finite and >= 0, got {s.ao_radius!r}")
+        raise RendererParameterError(f"RenderSettings.ao_radius must be finite and >= 0, got {s.ao_radius!r}")
 
 
 def _ranges_per_shape(shape_material: np.ndarray, ranges) -> np.ndarray:
@@ -65,11 +66,11 @@ def _ranges_per_shape(shape_material: np.ndarray, ranges) -> np.ndarray:
     bad = ~(table[:, 0] <= table[:, 1])
     if np.any(bad):
         m = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"illumination_ranges[{m}] = {tuple(table[m])}: need cos θ0 <= cos θ1")
+        raise RendererParameterError(f"illumination_ranges[{m}] = {tuple(table[m])}: need cos θ0 <= cos θ1")
     out = np.tile(np.array([-1.0, 1.0]), (len(shape_material), 1))
     for s, m in enumerate(shape_material):
         if m >= len(table):
-            raise ValueError(f"CGMesh.material {m} has no entry in illumination_ranges "
+            raise RendererParameterError(f"CGMesh.material {m} has no entry in illumination_ranges "
                              f"(length {len(table)})")
         if m >= 0:
             out[s] = table[m]
@@ -89,7 +90,7 @@ class FrameRenderer:
                  lights: list[LightSpec], settings: RenderSettings, *, cull: bool = True):
         _check_settings(settings)
         if tuple(gbuffer.shape) != (camera.height, camera.width):
-            raise ValueError(f"GBuffer shape {tuple(gbuffer.shape)} does not match the camera "
+            raise RendererParameterError(f"GBuffer shape {tuple(gbuffer.shape)} does not match the camera "
                              f"({camera.height}, {camera.width})")
         t0 = time.perf_counter()
         self.camera = camera

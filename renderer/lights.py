@@ -54,7 +54,7 @@ def _unit(v, what: str) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64).reshape(3)
     n = float(np.linalg.norm(v))
     if not np.isfinite(n) or n == 0.0:
-        raise ValueError(f"{what} must be a non-zero finite vector, got {v.tolist()}")
+        raise RendererParameterError(f"{what} must be a non-zero finite vector, got {v.tolist()}")
     return v / n
 
 
@@ -63,6 +63,7 @@ def _vec(v) -> "mi.Vector3f":
 
 
 from qcusd.vocabulary import DROPOFF_FORMS  # noqa: E402,F401  (Ch. 12.1's two forms)
+from qcusd.exceptions import RendererParameterError
 
 
 def dropoff_factor(d, r, form: str = "exact"):
@@ -77,7 +78,7 @@ def dropoff_factor(d, r, form: str = "exact"):
     elif form == "ldr":
         f = (ds / (ds + r)) ** 3
     else:
-        raise ValueError(f"drop-off form must be one of {DROPOFF_FORMS}, got {form!r}")
+        raise RendererParameterError(f"drop-off form must be one of {DROPOFF_FORMS}, got {form!r}")
     return np.where(pos, f, 0.0)
 
 
@@ -95,7 +96,7 @@ class LightModel:
         self.kind = spec.kind
         self.dropoff = bool(getattr(spec, "dropoff", False)) and spec.kind == "sphere"
         if dropoff_form not in DROPOFF_FORMS:
-            raise ValueError(f"light {spec.path!r}: drop-off form must be one of {DROPOFF_FORMS}, "
+            raise RendererParameterError(f"light {spec.path!r}: drop-off form must be one of {DROPOFF_FORMS}, "
                              f"got {dropoff_form!r}")
         self.dropoff_form = dropoff_form
         self.ground_normal = _unit(ground_normal, f"light {spec.path!r}: ground normal")
@@ -105,41 +106,41 @@ class LightModel:
         self.dropoff_scale = 1.0
         if spec.kind == "distant":
             if spec.direction is None:
-                raise ValueError(f"light {spec.path!r}: LightSpec.direction is required for a distant light")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.direction is required for a distant light")
             self.direction = _unit(spec.direction, f"light {spec.path!r}: LightSpec.direction")
             angle = float(spec.angle)
             if not (0.0 <= angle < 360.0):
-                raise ValueError(f"light {spec.path!r}: LightSpec.angle must be in [0, 360), got {angle}")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.angle must be in [0, 360), got {angle}")
             self.half_angle = math.radians(angle) / 2.0
             self.cos_max = math.cos(self.half_angle)
         elif spec.kind == "sphere":
             if spec.position is None:
-                raise ValueError(f"light {spec.path!r}: LightSpec.position is required for a sphere light")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.position is required for a sphere light")
             self.position = np.asarray(spec.position, dtype=np.float64).reshape(3)
             r = float(spec.radius)
             if not (r >= 0.0 and math.isfinite(r)):
-                raise ValueError(f"light {spec.path!r}: LightSpec.radius must be >= 0, got {spec.radius}")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.radius must be >= 0, got {spec.radius}")
             self.radius = 0.0 if spec.treat_as_point else r
             cone = float(spec.cone_angle)
             soft = float(spec.cone_softness)
             if not (0.0 <= soft <= 1.0):
-                raise ValueError(f"light {spec.path!r}: LightSpec.cone_softness must be in [0, 1], got {soft}")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_softness must be in [0, 1], got {soft}")
             if cone < 0.0:
-                raise ValueError(f"light {spec.path!r}: LightSpec.cone_angle must be >= 0, got {cone}")
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_angle must be >= 0, got {cone}")
             self.spot = cone < 180.0
             if self.spot:
                 if spec.axis is None:
-                    raise ValueError(f"light {spec.path!r}: LightSpec.axis is required when cone_angle < 180")
+                    raise RendererParameterError(f"light {spec.path!r}: LightSpec.axis is required when cone_angle < 180")
                 self.axis = _unit(spec.axis, f"light {spec.path!r}: LightSpec.axis")
                 self.cos_outer = math.cos(math.radians(cone))
                 self.cos_inner = math.cos(math.radians(cone * (1.0 - soft)))
         else:
-            raise ValueError(f"light {spec.path!r}: LightSpec.kind {spec.kind!r} cannot cast shadows "
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.kind {spec.kind!r} cannot cast shadows "
                              "(expected 'distant' or 'sphere')")
         if dropoff_reference is not None and self.dropoff:
             ref = float(self.dropoff_factor_np(np.asarray(dropoff_reference, dtype=np.float64).reshape(1, 3))[0])
             if not ref > 0.0:
-                raise ValueError(f"light {spec.path!r}: the drop-off is 0 at the reference point "
+                raise RendererParameterError(f"light {spec.path!r}: the drop-off is 0 at the reference point "
                                  f"{list(map(float, np.ravel(dropoff_reference)))}")
             self.dropoff_scale = 1.0 / ref
 
@@ -311,11 +312,11 @@ def shot_lights(lights: list[LightSpec], *, ground_offset: float | None = None,
     casting.sort(key=lambda l: l.index)
     indices = [l.index for l in casting]
     if indices != list(range(len(casting))):
-        raise ValueError(f"LightSpec.index of the shadow-casting lights must be 0..n-1 without gaps or "
+        raise RendererParameterError(f"LightSpec.index of the shadow-casting lights must be 0..n-1 without gaps or "
                          f"repeats, got {indices} ({[l.path for l in casting]})")
     for l in lights:
         if l.kind not in ("distant", "sphere", "dome"):
-            raise ValueError(f"light {l.path!r}: unknown LightSpec.kind {l.kind!r}")
+            raise RendererParameterError(f"light {l.path!r}: unknown LightSpec.kind {l.kind!r}")
     domes = [l for l in lights if l.kind == "dome"]
     n_g = np.array([0.0, 1.0, 0.0])
     if domes:

@@ -17,6 +17,7 @@ import numpy as np
 
 from qcusd.backend import mitsuba
 from qcusd.values import CGMesh, ProxyMesh
+from qcusd.exceptions import RendererParameterError
 
 from .bounds import EMPTY, Sphere, bounding_sphere
 
@@ -27,17 +28,17 @@ def _check_mesh(what: str, points, faces, normals=None) -> tuple[np.ndarray, np.
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
     f = np.asarray(faces)
     if f.size and (f.ndim != 2 or f.shape[1] != 3):
-        raise ValueError(f"{what}.faces must be (F, 3) triangles, got shape {f.shape}")
+        raise RendererParameterError(f"{what}.faces must be (F, 3) triangles, got shape {f.shape}")
     f = np.ascontiguousarray(f.reshape(-1, 3).astype(np.uint32))
     if f.size and (int(f.max()) >= len(pts)):
-        raise ValueError(f"{what}.faces index vertex {int(f.max())} but there are {len(pts)} points")
+        raise RendererParameterError(f"{what}.faces index vertex {int(f.max())} but there are {len(pts)} points")
     if not np.all(np.isfinite(pts)):
-        raise ValueError(f"{what}.points contain NaN or inf")
+        raise RendererParameterError(f"{what}.points contain NaN or inf")
     n = None
     if normals is not None:
         n = np.ascontiguousarray(np.asarray(normals, dtype=np.float32).reshape(-1, 3))
         if len(n) != len(pts):
-            raise ValueError(f"{what}.normals has {len(n)} rows for {len(pts)} points")
+            raise RendererParameterError(f"{what}.normals has {len(n)} rows for {len(pts)} points")
     return pts, f, n
 
 

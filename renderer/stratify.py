@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from qcusd.backend import mitsuba
+from qcusd.exceptions import RendererParameterError
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402
@@ -22,7 +23,7 @@ import drjit as dr  # noqa: E402
 def grid_shape(n: int) -> tuple[int, int]:
     """(nx, ny) of the jittered grid for n samples."""
     if n < 1:
-        raise ValueError(f"sample count must be >= 1, got {n}")
+        raise RendererParameterError(f"sample count must be >= 1, got {n}")
     nx = max(1, math.isqrt(n))
     return nx, -(-n // nx)
 

@@ -135,3 +135,14 @@ def test_streams_depend_on_the_lane_not_the_wavefront():
     other = np.asarray(lane_rng(stream_key(1, 2, 4), dr.arange(mi.UInt32, 1000)).next_float32())
     assert not np.array_equal(big, other)
     assert abs(big.mean() - 0.5) < 0.03
+
+
+def test_a_bad_renderer_parameter_is_a_named_qcusd_error_naming_it():
+    """The renderer's bad-parameter errors are RendererParameterError (a QcusdError, so the CLI
+    prints one line; a ValueError too) and name the parameter."""
+    from qcusd.exceptions import QcusdError, RendererParameterError
+    from qcusd.renderer.stratify import grid_shape
+
+    with pytest.raises(RendererParameterError, match="sample count must be >= 1, got 0") as info:
+        grid_shape(0)
+    assert isinstance(info.value, QcusdError) and isinstance(info.value, ValueError)
