@@ -23,6 +23,7 @@ def mitsuba():
 
     mi.set_variant(VARIANT)
     _mi = mi
-    from . import renderer  # noqa: F401
-
+    # qcusd.renderer registers its qc_aov integrator when it is imported (by whoever renders):
+    # importing it from here would tie every Mitsuba user — the proxy stage's mesh ray casts
+    # too — to the renderer stage
     return _mi

@@ -202,6 +202,9 @@ class GBuffer:
     # what the refraction receivers hide: the G-buffer of the other proxies (same proxy ids),
     # for the refracted rays that continue behind the glass (None without refraction receivers)
     behind: "GBuffer | None" = None
+    # the real scene behind the glass as triangles (Ch. 15): ``behind``'s proxies meshed within
+    # 8 px of the refraction receivers (qcusd.proxy.behind_glass_mesh); None without them
+    behind_mesh: "ProxyMesh | None" = None
     # where "lightPath" normal maps give each shadow-casting light (index order) its own height
     # (Ch. 7.1): the flat pixel indices y·W + x (S,) and each light's shadow-ray origins there
     # (n_lights, S, 3) float32 world points; elsewhere the rays start at ``position``. None when

@@ -29,15 +29,15 @@ import math
 
 import numpy as np
 
+from qcusd.algebra.optics import fresnel_fe, reflect, refract
 from qcusd.backend import mitsuba
-from qcusd.imageops import dilate
-from qcusd.proxy.optics import fresnel_fe, reflect, refract
 from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
 
 from .bounds import Sphere
 from .gbuffer_arrays import GBufferArrays
 from .object_pass import reduce_samples
 from .rng import LaneSampler, lane_rng
+from .scenes import ProxyScene
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402
@@ -120,20 +120,8 @@ class SecondaryPass:
         # the real scene behind the glass (for refracted rays): the proxies the refraction
         # receivers hide, meshed near those receivers only (8 px around them)
         self.behind_scene = None
-        if gbuffer.behind is not None and len(self.refr_pixels):
-            import dataclasses
-
-            from qcusd.proxy import build_proxy_mesh
-
-            from .scenes import ProxyScene
-
-            near = np.zeros(h * w, bool)
-            near[self.refr_pixels] = True
-            near = near.reshape(h, w)
-            near = dilate(near, 8, footprint="diamond")  # never wraps around the border
-            b = gbuffer.behind
-            b = dataclasses.replace(b, proxy_id=np.where(near, b.proxy_id, -1), behind=None)
-            self.behind_scene = ProxyScene(build_proxy_mesh(b)).scene
+        if gbuffer.behind_mesh is not None and len(self.refr_pixels):  # built by the proxy stage
+            self.behind_scene = ProxyScene(gbuffer.behind_mesh).scene
         self.thickness = np.where(valid, self.c, 0.0).reshape(h, w).astype(np.float32)
 
     # ------------------------------------------------------------------ lanes

@@ -239,7 +239,7 @@ def apply_reflections(plate: NDArray[np.float32], gbuffer: GBuffer, aovs: AOVs,
             refr = low_pass_inside(refr, region, tmask)
     f = aovs.fresnel
     if f is None:
-        from qcusd.proxy.optics import fresnel_fe
+        from qcusd.algebra.optics import fresnel_fe
 
         cos_i = np.nan_to_num(np.einsum("...k,...k->...", gbuffer.normal, gbuffer.view))
         f = np.where(gbuffer.receives_mask(Receives.REFRACTION), fresnel_fe(cos_i, gbuffer.ior),

@@ -14,7 +14,7 @@ from .gprims import intersect_gprim
 from .mask import polygon_area, rasterize_polygon
 from .normalmap import (camera_to_world_normals, decode_normal_map, encode_normal_map,
                         inflate_mask, normal_map_positions, poisson_height, vector_field)
-from .optics import cos_transmitted, fresnel_fe, reflect, refract, refracted_point
+from ..algebra.optics import cos_transmitted, fresnel_fe, reflect, refract, refracted_point  # noqa: F401
 from .proxymesh import build_proxy_mesh
 from .rays import PlateRays, look_at, pixel_centres, plate_rays, view_depth
 from .surface import ProxySurface, proxy_surface

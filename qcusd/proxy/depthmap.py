@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._vec import cross, dot, unit
+from ..algebra.vec import cross, dot, unit
 from .discontinuity import DEFAULT_MAX_SLOPE, continuous_edges
 from .rays import PlateRays
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._vec import dot
+from ..algebra.vec import dot
 
 __all__ = ["DEFAULT_MAX_SLOPE", "continuous_pair", "continuous_edges"]
 

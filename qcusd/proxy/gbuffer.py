@@ -14,11 +14,15 @@ height.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from ..values import Camera, GBuffer, ProxySpec, Receives
+from ..imageops import dilate
+from ..values import Camera, GBuffer, ProxyMesh, ProxySpec, Receives
 from .discontinuity import DEFAULT_MAX_SLOPE
 from .lightpath import light_image_directions, light_path_height
+from .proxymesh import build_proxy_mesh
 from .rays import plate_rays, view_depth
 from .surface import proxy_surface
 
@@ -55,7 +59,29 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
             g.under = under
     if any(int(p.receives) & int(Receives.REFRACTION) for p in proxies):
         g.behind = _merge(camera, rays, proxies, surfaces, skip_refraction=True)
+        g.behind_mesh = behind_glass_mesh(g)
     return g
+
+
+def behind_glass_mesh(g: GBuffer, margin: int = 8) -> ProxyMesh | None:
+    """Ch. 15: the real scene behind the refraction receivers, for the refracted rays — the
+    ``behind`` G-buffer's proxies meshed within ``margin`` px (an L1 diamond, stopping at the
+    border) of the valid refraction receivers only; None without either."""
+    if g.behind is None:
+        return None
+    h, w = g.shape
+    pos = np.asarray(g.position, dtype=np.float64).reshape(h, w, 3)
+    nrm = np.asarray(g.normal, dtype=np.float64).reshape(h, w, 3)
+    valid = (np.asarray(g.proxy_id).reshape(h, w) >= 0) & np.all(np.isfinite(pos), axis=-1) \
+        & np.all(np.isfinite(nrm), axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        valid &= np.all(np.isfinite(nrm / np.linalg.norm(nrm, axis=-1, keepdims=True)), axis=-1)
+    receivers = valid & ((np.asarray(g.receives).reshape(h, w) & int(Receives.REFRACTION)) != 0)
+    if not receivers.any():
+        return None
+    near = dilate(receivers, margin, footprint="diamond")
+    b = dataclasses.replace(g.behind, proxy_id=np.where(near, g.behind.proxy_id, -1), behind=None)
+    return build_proxy_mesh(b)
 
 
 def _merge(camera: Camera, rays, proxies: list[ProxySpec], surfaces, *, skip_refraction: bool = False,

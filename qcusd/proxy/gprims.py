@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._vec import apply, unit
+from ..algebra.vec import apply, unit
 
 __all__ = ["GPRIM_KINDS", "intersect_gprim", "intersect_object_space", "axis_index"]
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..values import Camera
-from ._vec import apply, dot, unit
+from ..algebra.vec import apply, dot, unit
 from .rays import PlateRays
 
 __all__ = ["decode_normal_map", "encode_normal_map", "camera_to_world_normals",

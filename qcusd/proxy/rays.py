@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..values import Camera
-from ._vec import dot
+from ..algebra.vec import dot
 
 __all__ = ["PlateRays", "plate_rays", "view_depth", "pixel_centres", "look_at"]
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..exceptions import ShotError
 from ..values import ProxySpec
-from ._vec import apply, dot, norm, unit
+from ..algebra.vec import apply, dot, norm, unit
 from .depthmap import depth_valid, normals_from_positions, unproject_depth
 from .discontinuity import DEFAULT_MAX_SLOPE
 from .gprims import GPRIM_KINDS, intersect_gprim

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import QcusdError
-from ._vec import cross, dot, unit
+from ..algebra.vec import cross, dot, unit
 
 __all__ = ["intersect_triangles", "NUMPY_MAX_FACES"]
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._vec import dot, unit
+from .vec import dot, unit
 
 __all__ = ["reflect", "refract", "fresnel_fe", "cos_transmitted", "refracted_point"]
 

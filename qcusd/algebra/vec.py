@@ -1,4 +1,4 @@
-"""Private 3-vector helpers on (..., 3) arrays, written per component or with einsum (np.cross,
+"""3-vector helpers on (..., 3) arrays, written per component or with einsum (np.cross,
 np.linalg.norm and BLAS matmul are several times slower on plate-sized images)."""
 
 from __future__ import annotations
