@@ -1,4 +1,5 @@
-"""One frame through proxy → renderer → compositor → EXR + preview.
+"""One frame through proxy → renderer → compositor; the output stage (:mod:`qcusd.output`) writes
+its EXR + preview.
 
 Static work (the G-buffer, the proxy mesh and its BVH, compiled kernels) is done once per
 shot (per worker) in :class:`ShotContext`; per frame only the CG object's geometry changes.
@@ -7,7 +8,6 @@ shot (per worker) in :class:`ShotContext`; per frame only the CG object's geomet
 from __future__ import annotations
 
 import hashlib
-import os
 import pickle
 import time as _time
 from dataclasses import dataclass, field
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .exceptions import QcusdError, RenderError
-from .imageio import write_exr, write_png
+from .output import write_frame  # noqa: F401  (moved to qcusd.output; benchmarks/render_frame.py imports it here)
 from .shot import Shot
 from .values import AOVs, GBuffer, ProxyMesh, Receives
 
@@ -151,77 +151,3 @@ class ShotContext:
             seconds["rebuild"] = sum(self.static_seconds.values())
         secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in shot.proxies)
         return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary)
-
-
-# --------------------------------------------------------------------------------------------
-# Outputs
-# --------------------------------------------------------------------------------------------
-
-FULL_FLOAT = ("obj.Z", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z")
-#: Layers that may take a lossy compression (DWAA); all others are written losslessly.
-LOSSY_LAYERS = ("comp", "obj", "refl", "refr")
-
-
-def frame_layers(result: FrameResult, gbuffer: GBuffer) -> dict[str, np.ndarray]:
-    """The frame's AOVs and composite as ``layer.channel`` images (DESIGN.md "AOVs")."""
-    a = result.aovs
-    layers: dict[str, np.ndarray] = {}
-    for i in range(a.shadow.shape[0]):
-        layers[f"shadow.L{i}"] = a.shadow[i]
-    layers["ao.A"] = a.ao
-    if a.shadow_under is not None:  # anti-aliased mask edges: the proxy under the winner
-        for i in range(a.shadow_under.shape[0]):
-            layers[f"shadowUnder.L{i}"] = a.shadow_under[i]
-        layers["aoUnder.A"] = a.ao_under
-    for name, img in (("refl", a.refl), ("refr", a.refr)):
-        if img is not None:
-            for c, ch in enumerate("RGBA"):
-                layers[f"{name}.{ch}"] = img[..., c]
-    bits = int(Receives.REFLECTION) | int(Receives.REFRACTION)
-    secondary = result.secondary if result.secondary is not None else bool(np.any(np.asarray(gbuffer.receives) & bits))
-    if a.fresnel is not None and secondary:  # mirrors or glass
-        layers["fresnel.F"] = a.fresnel
-    if a.thickness is not None:
-        layers["thickness.C"] = a.thickness
-    else:
-        layers["thickness.C"] = gbuffer.thickness
-    for c, ch in enumerate("RGBA"):
-        layers[f"obj.{ch}"] = result.obj[..., c]
-    layers["obj.Z"] = a.obj_depth
-    for i in range(a.objlight.shape[0]):
-        layers[f"objlight.L{i}"] = a.objlight[i]
-    layers["objlight.a"] = a.objlight_a
-    for c, ch in enumerate("XYZ"):
-        layers[f"P.{ch}"] = gbuffer.position[..., c]
-        layers[f"N.{ch}"] = gbuffer.normal[..., c]
-    for c, ch in enumerate("RGBA"):
-        layers[f"comp.{ch}"] = result.comp[..., c]
-    return layers
-
-
-def write_frame(result: FrameResult, gbuffer: GBuffer, out_dir: str, name: str, *,
-                compression: str = "dwaa", preview: bool = True, metadata: dict | None = None,
-                layers: tuple[str, ...] | None = None) -> list[str]:
-    """Write ``<out_dir>/<name>.exr`` (and ``.png``) atomically; returns the paths written.
-    ``layers``: the layers/channels to keep (a RenderProduct's orderedVars), None = all."""
-    from .batch.naming import keep_layers
-
-    exr = os.path.join(out_dir, f"{name}.exr")
-    t0 = _time.perf_counter()
-    # The colour layers (comp, obj, refl, refr) hold values in the plate's own encoding, like
-    # the preview — say so, so a compositor does not take them for scene-linear light.
-    meta = {"qcusd:time": float(result.time), "qcusd:colorLayers": "plate-encoded"}
-    meta.update(metadata or {})
-    chosen = keep_layers(frame_layers(result, gbuffer), layers)
-    if not chosen:
-        raise QcusdError(f"the RenderProduct's orderedVars {list(layers)} name no layer qcusd writes "
-                         f"(expected sourceNames like comp, shadow.L0, ao.A, fresnel.F)")
-    write_exr(exr, chosen, compression=compression, full_float=FULL_FLOAT,
-              metadata=meta, lossy_layers=LOSSY_LAYERS)
-    paths = [exr]
-    if preview:
-        png = os.path.join(out_dir, f"{name}.png")
-        write_png(png, result.comp[..., :3])
-        paths.append(png)
-    result.seconds["write"] = _time.perf_counter() - t0
-    return paths

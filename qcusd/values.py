@@ -370,6 +370,8 @@ class AOVs:
     ``refl``/``refr`` (H, W, 4) premultiplied; ``fresnel``/``thickness`` (H, W).
     ``refl_hits``/``refr_hits``: what the renderer traced for reflection/refraction receivers;
     the compositor shades them into ``refl``/``refr`` (the renderer leaves those None).
+    The AOV table (:mod:`qcusd.aovs`) says which fields the object pass fills and which the EXR
+    layers are made of.
     """
 
     shadow: np.ndarray

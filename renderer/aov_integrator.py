@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from qcusd.aovs import sample_names
 from qcusd.backend import mitsuba
 from qcusd.exceptions import RendererParameterError
 
@@ -52,7 +53,8 @@ class QcAovIntegrator(mi.SamplingIntegrator):
          :py:meth:`set_frame` overrides it per frame. (Default: 0)
 
     For each camera ray, ``sample()`` finds the nearest hit on the CG object (the ``scene``
-    argument) and returns, per sample (averaging over the pixel is the caller's job):
+    argument) and returns, per sample (averaging over the pixel is the caller's job), the
+    outputs of the AOV table's ``qcusd.aovs.SAMPLES`` in :meth:`aov_names` order:
 
     ==================  ================================================================
     AOV                 meaning
@@ -151,9 +153,8 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         self.shape_a1 = mi.Float(pad(shape_range[:, 3], 1.0))
 
     def aov_names(self):
-        return (["obj.A", "obj.Z", "obj.material"]
-                + [f"objlight.L{i}" for i in range(self.lights.count)]
-                + ["objlight.a", "qc.rays"])
+        """The per-sample outputs of :meth:`sample`, in order (the AOV table, qcusd.aovs.SAMPLES)."""
+        return sample_names(self.lights.count)
 
     def to_string(self):
         return (f"QcAovIntegrator[ao_samples={self.ao_samples}, ao_radius={self.ao_radius}, "
@@ -307,8 +308,10 @@ class QcAovIntegrator(mi.SamplingIntegrator):
 
         # --------------------------- Outputs ------------------------------------------------
 
-        aovs = [weight, depth, mi.Float(material)] + t_out + [a, rays]
-        return mi.Spectrum(weight), hit, aovs
+        out = {"obj.A": weight, "obj.Z": depth, "obj.material": mi.Float(material), "objlight.a": a,
+               "qc.rays": rays}
+        out.update((f"objlight.L{i}", t) for i, t in enumerate(t_out))
+        return mi.Spectrum(weight), hit, [out[name] for name in self.aov_names()]
 
 
 mi.register_integrator("qc_aov", lambda props: QcAovIntegrator(props))

@@ -6,8 +6,9 @@ sphere; ``cull=False`` traces every receiving pixel and gives bit-identical resu
 
 1. ``shadow`` (n, H, W) — :mod:`.shadow_pass`
 2. ``ao`` (H, W) — :mod:`.ao_pass`
-3. the object's primary pass (obj_alpha, obj_depth, obj_material, objlight, objlight_a) —
-   :mod:`.object_pass` driving the ``qc_aov`` integrator (:mod:`.aov_integrator`)
+3. the object's primary pass (obj_alpha, obj_depth, obj_material, objlight, objlight_a: the AOV
+   table's ``qcusd.aovs.SAMPLES``) — :mod:`.object_pass` driving the ``qc_aov`` integrator
+   (:mod:`.aov_integrator`)
 4. / 5. reflection and refraction (refl_hits, refr_hits; fresnel, thickness) for receivers with
    ``reflection`` / ``refraction`` — :mod:`.secondary_pass`, the same ``qc_aov`` at the secondary
    hit (the compositor shades them into refl.RGBA / refr.RGBA)
@@ -19,6 +20,7 @@ import time
 
 import numpy as np
 
+from qcusd.aovs import SAMPLES
 from qcusd.backend import mitsuba
 from qcusd.values import AOVs, Camera, CGMesh, GBuffer, LightSpec, ProxyMesh, RenderSettings
 
@@ -47,6 +49,9 @@ mi = mitsuba()
 
 from qcusd.vocabulary import MAX_SAMPLES  # noqa: E402  (stratum permutations use 32-bit a·k)
 from qcusd.exceptions import RendererParameterError
+
+#: the object pass's per-pixel outputs, stored in AOVs (the AOV table's qc_aov samples with a pixel value)
+OBJECT_AOVS = tuple(s for s in SAMPLES if s.key is not None)
 
 
 def _check_settings(s: RenderSettings) -> None:
@@ -176,9 +181,8 @@ class FrameRenderer:
                          + stats.get("shadow_under_rays", 0) + stats.get("ao_under_rays", 0))
         stats["rays_per_s"] = stats["rays"] / total if total > 0 else 0.0
         return AOVs(shadow=shadow.reshape(n, h, w), ao=ao.reshape(h, w),
-                    obj_alpha=obj["alpha"].reshape(h, w), obj_depth=obj["depth"].reshape(h, w),
-                    obj_material=obj["material"].reshape(h, w), objlight=obj["objlight"].reshape(n, h, w),
-                    objlight_a=obj["objlight_a"].reshape(h, w), refl_hits=refl, refr_hits=refr,
+                    **{a.field: obj[a.key].reshape((n, h, w) if a.per_light else (h, w)) for a in OBJECT_AOVS},
+                    refl_hits=refl, refr_hits=refr,
                     fresnel=self.secondary.fresnel, thickness=self.secondary.thickness,
                     shadow_under=shadow_under, ao_under=ao_under, stats=stats)
 
@@ -224,9 +228,7 @@ class FrameRenderer:
                 frame_seed: int, stats: dict) -> dict:
         t0 = time.perf_counter()
         n, size = self.lights.count, self.gbuffer.height * self.gbuffer.width
-        out = {"alpha": np.zeros(size, np.float32), "depth": np.full(size, np.inf, np.float32),
-               "material": np.full(size, -1, np.int32), "objlight": np.zeros((n, size), np.float32),
-               "objlight_a": np.zeros(size, np.float32)}
+        out = {a.key: np.full((n, size) if a.per_light else size, a.miss, a.dtype) for a in OBJECT_AOVS}
         rays, pixels = 0, np.zeros(0, np.int64)
         if geo.scene_all is not None:
             pixels = self.candidates.object_pixels(geo.bounds_all)
@@ -236,10 +238,12 @@ class FrameRenderer:
                 res, rays = trace_object(self.integrator, geo.scene_all, self.camera, s.spp,
                                          stream_key(s.seed, frame_seed, PASS_OBJECT), self.gbuffer.dr(),
                                          pixels, n)
-                for k in ("alpha", "depth", "material", "objlight_a"):
-                    out[k][pixels] = res[k]
-                for i in range(n):
-                    out["objlight"][i, pixels] = res["objlight"][i]
+                for a in OBJECT_AOVS:
+                    if a.per_light:
+                        for i in range(n):
+                            out[a.key][i, pixels] = res[a.key][i]
+                    else:
+                        out[a.key][pixels] = res[a.key]
         stats["object_pixels"] = int(len(pixels))
         self._stat(stats, "object", time.perf_counter() - t0, rays)
         return out

@@ -2,8 +2,9 @@
 
 One wavefront over (candidate pixel × settings.spp) lanes — sample k of a pixel sits in stratum k
 of a jittered √spp×√spp grid — through ``QcAovIntegrator.sample``; the per-sample values are then
-reduced per pixel: coverage = Σ weight / spp, depth = nearest visible hit, material = the visible
-hit nearest the pixel centre, objlight / objlight.a = weight-averaged over the visible samples.
+reduced per pixel by name, each by its rule in the AOV table (``qcusd.aovs.SAMPLES``): coverage =
+Σ weight / spp, depth = nearest visible hit, material = the visible hit nearest the pixel centre,
+objlight / objlight.a = weight-averaged over the visible samples.
 Large frames run the same kernel on chunks of pixels (results do not depend on the chunking).
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from qcusd import aovs as table
 from qcusd.backend import mitsuba
 from qcusd.values import Camera
 
@@ -22,6 +24,11 @@ mi = mitsuba()
 import drjit as dr  # noqa: E402
 
 MAX_LANES = 1 << 21
+
+
+def sample_columns(integrator, columns) -> dict[str, np.ndarray]:
+    """qc_aov's per-sample outputs (in its ``aov_names`` order) by name."""
+    return dict(zip(integrator.aov_names(), columns, strict=True))
 
 
 def _trace_chunk(integrator, scene, camera: Camera, spp: int, key: int, gb: dict, pixels: np.ndarray):
@@ -40,7 +47,7 @@ def _trace_chunk(integrator, scene, camera: Camera, spp: int, key: int, gb: dict
                                    dr.full(mi.Bool, True, n_pix * spp), hold_d, hold_c)
     centre = dr.square(jitter.x - 0.5) + dr.square(jitter.y - 0.5)
     dr.eval(*aovs, centre)
-    cols = [np.asarray(a, dtype=np.float32).reshape(n_pix, spp) for a in aovs]
+    cols = sample_columns(integrator, (np.asarray(a, dtype=np.float32).reshape(n_pix, spp) for a in aovs))
     return cols, np.asarray(centre, dtype=np.float32).reshape(n_pix, spp)
 
 
@@ -50,20 +57,18 @@ def trace_object(integrator, scene, camera: Camera, spp: int, key: int, gb: dict
     per_chunk = max(1, MAX_LANES // spp)
     parts = [_trace_chunk(integrator, scene, camera, spp, key, gb, pixels[s:s + per_chunk])
              for s in range(0, len(pixels), per_chunk)]
-    cols = [np.concatenate([p[0][i] for p in parts]) for i in range(len(parts[0][0]))]
+    cols = {name: np.concatenate([p[0][name] for p in parts]) for name in parts[0][0]}
     centre = np.concatenate([p[1] for p in parts])
     out = reduce_samples(cols, centre, spp, n_lights)
-    rays = cols[4 + n_lights]
-    return out, int(rays.sum(dtype=np.float64))
+    return out, int(cols[table.RAYS].sum(dtype=np.float64))
 
 
-def reduce_samples(cols: list[np.ndarray], centre: np.ndarray, spp: int, n_lights: int) -> dict:
-    """Per-pixel values from per-sample qc_aov columns (each (P, spp)): coverage = Σ weight / spp,
-    depth = nearest visible hit, material = the visible hit nearest the pixel centre, objlight /
-    objlight.a = weight-averaged over the visible samples."""
-    weight, depth, material = cols[0], cols[1], cols[2]
-    t = cols[3:3 + n_lights]
-    a = cols[3 + n_lights]
+def reduce_samples(cols: dict[str, np.ndarray], centre: np.ndarray, spp: int, n_lights: int) -> dict:
+    """Per-pixel values from qc_aov's per-sample outputs by name (each (P, spp)), keyed by the AOV
+    table's ``Sample.key``, each by its rule: coverage = Σ weight / spp, depth = nearest visible
+    hit, material = the visible hit nearest the pixel centre, objlight / objlight.a =
+    weight-averaged over the visible samples (a per-light output: a list, one per light)."""
+    weight = cols[table.WEIGHT]
     n_pix = weight.shape[0]
     visible = weight > 0
     any_vis = visible.any(axis=1)
@@ -72,11 +77,24 @@ def reduce_samples(cols: list[np.ndarray], centre: np.ndarray, spp: int, n_light
         inv = np.where(wsum > 0, 1.0 / np.where(wsum > 0, wsum, 1.0), 0.0).astype(np.float32)
     best = np.argmin(np.where(visible, centre, np.inf), axis=1)
     rows = np.arange(n_pix)
-    return {
-        "alpha": (wsum / np.float32(spp)).astype(np.float32),
-        "depth": np.where(visible, depth, np.inf).min(axis=1).astype(np.float32),
-        "material": np.where(any_vis, material[rows, best], -1).astype(np.int32),
-        "objlight": [((w_t * weight).sum(axis=1, dtype=np.float32) * inv).astype(np.float32)
-                     for w_t in t],
-        "objlight_a": ((a * weight).sum(axis=1, dtype=np.float32) * inv).astype(np.float32),
-    }
+
+    def reduce(s: table.Sample, x: np.ndarray) -> np.ndarray:
+        if s.reduce == table.COVERAGE:
+            v = wsum / np.float32(spp)
+        elif s.reduce == table.NEAREST:
+            v = np.where(visible, x, np.inf).min(axis=1)
+        elif s.reduce == table.CENTRE:
+            v = np.where(any_vis, x[rows, best], s.miss)
+        elif s.reduce == table.WEIGHTED:
+            v = (x * weight).sum(axis=1, dtype=np.float32) * inv
+        else:
+            raise ValueError(f"qc_aov output {s.name}: no per-pixel reduction {s.reduce!r}")
+        return v.astype(s.dtype)
+
+    out = {}
+    for s in table.SAMPLES:
+        if s.key is None:
+            continue
+        values = [reduce(s, cols[name]) for name in s.names(n_lights)]
+        out[s.key] = values if s.per_light else values[0]
+    return out

@@ -35,7 +35,7 @@ from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
 
 from .bounds import Sphere
 from .gbuffer_arrays import GBufferArrays
-from .object_pass import reduce_samples
+from .object_pass import reduce_samples, sample_columns
 from .rng import LaneSampler, lane_rng
 from .scenes import ProxyScene
 
@@ -199,7 +199,8 @@ class SecondaryPass:
                                                           o[lane_sel], d[lane_sel], key)
                 rays += r1
                 cols = [c.reshape(len(sub), spp) for c in cols]
-                res = reduce_samples(cols, centre[lane_sel].reshape(len(sub), spp).astype(np.float32), spp, n_lights)
+                res = reduce_samples(sample_columns(integrator, cols),
+                                     centre[lane_sel].reshape(len(sub), spp).astype(np.float32), spp, n_lights)
                 alpha[sub] = res["alpha"]
                 material[sub] = res["material"]
                 obj_a[sub] = res["objlight_a"]

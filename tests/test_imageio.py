@@ -36,7 +36,7 @@ def test_lossless_roundtrip_keeps_every_name_and_value(tmp_path):
 def test_dwaa_default_keeps_names_and_values(tmp_path):
     """As ``qcusd render`` writes: DWAA is lossy only on half colour channels (R, G, B); the
     data layers are exact to half precision and the geometry layers exact."""
-    from qcusd.pipeline import FULL_FLOAT, LOSSY_LAYERS
+    from qcusd.output import FULL_FLOAT, LOSSY_LAYERS
 
     layers = _layers(64, 64)
     path = str(tmp_path / "f.exr")
@@ -58,7 +58,7 @@ def test_exr_is_readable_by_openimageio(tmp_path):
 
     path = str(tmp_path / "f.exr")
     write_exr(path, _layers())
-    from qcusd.pipeline import LOSSY_LAYERS
+    from qcusd.output import LOSSY_LAYERS
 
     write_exr(path, _layers(), lossy_layers=LOSSY_LAYERS)
     inp = oiio.ImageInput.open(path)

@@ -111,9 +111,8 @@ def product_layers(shot: Shot) -> tuple[str, ...] | None:
     return tuple(names) or None
 
 
-#: The layers qcusd writes (qcusd.pipeline.frame_layers), for checking orderedVars up front.
-KNOWN_LAYERS = ("shadow", "ao", "shadowUnder", "aoUnder", "refl", "refr", "fresnel", "thickness", "obj",
-                "objlight", "P", "N", "comp")
+#: The layers qcusd writes (the AOV table, qcusd.aovs.LAYERS), for checking orderedVars up front.
+from ..aovs import LAYER_NAMES as KNOWN_LAYERS  # noqa: E402
 
 
 def check_product_layers(wanted: tuple[str, ...] | None) -> None:

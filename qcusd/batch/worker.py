@@ -139,7 +139,7 @@ def _test_hooks_hold(time: float) -> None:
 
 def render_frame(job: ShotJob, time: float, stem: str) -> dict:
     """Render, write and sidecar one frame; a record (never raises for a failing frame)."""
-    from ..pipeline import write_frame
+    from ..output import write_frame
     from .sidecar import sidecar_path, write_sidecar
 
     t0 = _time.perf_counter()

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from qcusd import aovs
 from qcusd.exceptions import QcusdError
 
 from .consistency import (
@@ -32,31 +33,32 @@ def _frame_time(shot, frame: str) -> float:
 
 
 def _from_exr(path: str, shape):
+    """The layers the report needs from an EXR qcusd wrote (channel names from the AOV table)."""
     from qcusd.imageio import read_exr
 
     ch, _ = read_exr(path)
-    need = ["comp.R", "comp.G", "comp.B", "ao.A", "obj.R", "obj.G", "obj.B", "obj.A"]
-    missing = [c for c in need if c not in ch]
+    c = aovs.channel
+    need = [c("comp", x) for x in "RGB"] + [c("ao", "A")] + [c("obj", x) for x in "RGBA"]
+    missing = [n for n in need if n not in ch]
     if missing:
         raise QcusdError(f"{path}: no {', '.join(missing)} (expected an EXR written by qcusd render with every "
                          "layer: a RenderProduct's orderedVars may have left them out)")
-    if ch["comp.R"].shape != shape:
-        raise QcusdError(f"{path}: {ch['comp.R'].shape[1]}x{ch['comp.R'].shape[0]} (expected the plate's "
+    comp_r = ch[c("comp", "R")]
+    if comp_r.shape != shape:
+        raise QcusdError(f"{path}: {comp_r.shape[1]}x{comp_r.shape[0]} (expected the plate's "
                          f"{shape[1]}x{shape[0]})")
-    n = 0
-    while f"shadow.L{n}" in ch:
-        n += 1
-    shadow = np.stack([ch[f"shadow.L{i}"] for i in range(n)]) if n else np.zeros((0,) + shape, np.float32)
-    m = 0
-    while f"objlight.L{m}" in ch:
-        m += 1
-    objlight = np.stack([ch[f"objlight.L{i}"] for i in range(m)]) if m else np.zeros((0,) + shape, np.float32)
-    comp = np.stack([ch["comp.R"], ch["comp.G"], ch["comp.B"]], -1)
-    obj = np.stack([ch[f"obj.{c}"] for c in "RGBA"], -1)
-    extra = _extra_tiles({k: (np.stack([ch[f"{k}.{c}"] for c in "RGB"], -1) if f"{k}.R" in ch else None)
-                          for k in ("refl", "refr")} | {"fresnel": ch.get("fresnel.F"),
-                                                         "thickness": ch.get("thickness.C")})
-    return comp, shadow, ch["ao.A"], obj, objlight, ch.get("objlight.a", np.zeros(shape, np.float32)), extra
+
+    def per_light(layer: str) -> np.ndarray:
+        n = aovs.light_count(ch, layer)
+        return np.stack([ch[c(layer, f"L{i}")] for i in range(n)]) if n else np.zeros((0,) + shape, np.float32)
+
+    comp = np.stack([ch[c("comp", x)] for x in "RGB"], -1)
+    obj = np.stack([ch[c("obj", x)] for x in "RGBA"], -1)
+    extra = _extra_tiles({k: (np.stack([ch[c(k, x)] for x in "RGB"], -1) if c(k, "R") in ch else None)
+                          for k in ("refl", "refr")} | {"fresnel": ch.get(c("fresnel", "F")),
+                                                         "thickness": ch.get(c("thickness", "C"))})
+    return (comp, per_light("shadow"), ch[c("ao", "A")], obj, per_light("objlight"),
+            ch.get(c("objlight", "a"), np.zeros(shape, np.float32)), extra)
 
 
 def _extra_tiles(layers: dict) -> list:
@@ -198,8 +200,9 @@ def _under_changes(exr, result, shape):
         from qcusd.imageio import read_exr
 
         chans, _ = read_exr(exr)
+        under = tuple(f"{layer.name}." for layer in aovs.LAYERS if layer.when == aovs.WITH_UNDER)
         for name, img in chans.items():
-            if name.startswith(("shadowUnder.", "aoUnder.")):
+            if name.startswith(under):
                 m |= np.asarray(img) < 1.0
     return m
 
