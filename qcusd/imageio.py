@@ -254,7 +254,7 @@ def write_exr(path: str, channels: dict[str, np.ndarray], *, half: bool = True,
         data[name] = np.ascontiguousarray(a, dtype=dtype)
 
     def header(comp: str) -> dict:
-        h = {"compression": getattr(OpenEXR, f"{comp.upper()}_COMPRESSION"), "type": OpenEXR.scanlineimage}
+        h = {"compression": (OpenEXR.NO_COMPRESSION if comp == "none" else getattr(OpenEXR, f"{comp.upper()}_COMPRESSION")), "type": OpenEXR.scanlineimage}
         h.update(metadata or {})
         return h
 

@@ -243,6 +243,63 @@ def _text_layer_problem(path: str) -> str | None:
     return None
 
 
+#: what qcusd does with a binary layer, done first in a child process (see _crate_layer_problem):
+#: every field and time sample, its composition arcs, and the stage it makes with every value
+_CRATE_PROBE = """
+import sys
+from pxr import Sdf, Tf, Usd
+try:
+    layer = Sdf.Layer.FindOrOpen(sys.argv[1])
+    if layer is not None:
+        def visit(path):
+            spec = layer.GetObjectAtPath(path)
+            for key in spec.ListInfoKeys() if spec else ():
+                spec.GetInfo(key)
+            for t in (layer.ListTimeSamplesForPath(path) if path.IsPropertyPath() else ()):
+                layer.QueryTimeSample(path, t)
+        layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+        layer.GetCompositionAssetDependencies()
+        stage = Usd.Stage.Open(layer)
+        for prim in stage.Traverse():
+            for prop in prim.GetAuthoredProperties():
+                prop.GetPropertyStack(Usd.TimeCode.Default())
+                if isinstance(prop, Usd.Attribute):
+                    prop.Get()
+                    for t in prop.GetTimeSamples():
+                        prop.Get(t)
+except Exception:
+    pass  # errors USD raises are the parent's to report; only a crash matters here
+"""
+
+
+def _crate_layer_problem(path: str) -> str | None:
+    """A binary (crate) layer read once in a child process: USD's C++ crate reader aborts the
+    whole process on some corrupt files (SIGABRT, and a crash report in $TMPDIR), which no
+    Python code can catch. The child's own temporary folder is removed with it."""
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    try:
+        with open(path, "rb") as f:
+            if f.read(8) != b"PXR-USDC":
+                return None
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    with tempfile.TemporaryDirectory(prefix="qcusd-crate-") as tmp:
+        env = dict(os.environ, TMPDIR=tmp)
+        try:
+            proc = subprocess.run([sys.executable, "-c", _CRATE_PROBE, path], env=env, capture_output=True,
+                                  timeout=600)
+        except subprocess.TimeoutExpired:
+            return "took over 600 s to read (expected a USD layer)"
+    if proc.returncode < 0:
+        name = signal.Signals(-proc.returncode).name
+        return f"is a corrupt binary layer: USD's crate reader crashed on it ({name}; expected an intact .usdc)"
+    return None
+
+
 def _layer_files(path: str) -> list:
     """Every layer the shot's composition reaches (sublayers, references, payloads), opened one
     by one after checking that each is a regular file: a FIFO or a device named as a sublayer
@@ -265,7 +322,7 @@ def _layer_files(path: str) -> list:
         if not stat.S_ISREG(st.st_mode):
             raise ShotError(f"{where}: {real} is not a regular file (expected a USD layer; a pipe or device "
                             "would block the reader)")
-        problem = _text_layer_problem(real)
+        problem = _text_layer_problem(real) or _crate_layer_problem(real)
         if problem:
             raise ShotError(f"{where}: {real} {problem}")
         try:
@@ -350,6 +407,13 @@ class _Reader:
             self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {os.path.basename(path)} is zero "
                                f"everywhere (an empty {what}: it selects no pixel)")
         return matte
+
+    def _authored(self, attr):
+        """An authored attribute's value at the shot's time; None when it is not authored or was
+        reported as of the wrong type or outside its domain (never a value of the wrong kind)."""
+        if not attr or not attr.HasAuthoredValue() or attr.GetPath() in self.bad_attrs:
+            return None
+        return attr.Get(self.tc)
 
     def _has_bad_attrs(self, prim) -> bool:
         """Whether one of the prim's attributes was reported as of the wrong type or outside
@@ -533,6 +597,16 @@ class _Reader:
         where a vector belongs, a garbage op name): a problem, never a traceback later."""
         xf = UsdGeom.Xformable(prim)
         order = xf.GetXformOpOrderAttr()
+        if order.GetPath() in self.bad_attrs:
+            return
+        for name in order.Get() or []:
+            base = name[len("!invert!"):] if name.startswith("!invert!") else name
+            if base != "!resetXformStack!" and not prim.GetAttribute(base):
+                self.bad_attrs.add(order.GetPath())
+                self.problems.add(prim.GetPath(), order.GetName(),
+                                  f"names {name!r}, which the prim does not have (expected the prim's own xform "
+                                  "ops, e.g. xformOp:translate)")
+                return
         try:
             ops = xf.GetOrderedXformOps()
             for op in ops:
@@ -560,7 +634,7 @@ class _Reader:
         attr = sch.GetFileAttr()
         files: dict[float, str] = {}
         pattern = None
-        samples = attr.GetTimeSamples() if attr else []
+        samples = attr.GetTimeSamples() if attr and attr.GetPath() not in self.bad_attrs else []
         if samples:
             for t in samples:
                 resolved = self._asset(attr, prim, Usd.TimeCode(t))
@@ -568,7 +642,7 @@ class _Reader:
                     files[float(t)] = resolved
             path = files[min(files)] if files else None
         else:
-            value = attr.Get(self.tc) if attr and attr.HasAuthoredValue() else None
+            value = self._authored(attr)
             if value is not None and Plate.has_frame_tokens(value.path):
                 # a plate sequence (plate.####.png, plate.<F4>.png): one file per frame, relative
                 # to the layer that authors qc:file
@@ -643,7 +717,7 @@ class _Reader:
                                   f"target <{light.GetPath()}> has no {qc.Tokens.qcLightIndex} (expected "
                                   "a light with QcLightAPI that casts shadows)")
             else:
-                caustic_index = int(index_attr.Get(self.tc))
+                caustic_index = int(self._authored(index_attr) or 0)
         return Plate(str(prim.GetPath()), path, info.width, info.height, color_space, caustic_free, files,
                      caustic_index, pattern)
 
@@ -804,8 +878,8 @@ class _Reader:
                               f"the all-lit colour {tuple(np.round(colors[-1], 4))} has a channel ≤ 0 "
                               "(expected > 0: F′ = S(C_1…1)⁻¹F divides by it, Ch. 12)")
         ambient_attr = sch.GetAmbientColorAttr()
-        ambient = (np.asarray(ambient_attr.Get(self.tc), dtype=np.float32)
-                   if ambient_attr and ambient_attr.HasAuthoredValue() else None)
+        ambient_value = self._authored(ambient_attr)
+        ambient = np.asarray(ambient_value, dtype=np.float32) if ambient_value is not None else None
         region = self._image(sch.GetRegionAttr(), prim, what="region mask")
         kernel_attr = sch.GetKernelAttr()
         if kernel_attr and kernel_attr.HasAuthoredValue() and kernel_attr.GetPath() not in self.bad_attrs:
@@ -853,8 +927,8 @@ class _Reader:
                     self.problems.add(prim.GetPath(), attr.GetName(), f"{value} (expected > 0)")
             mask = self._image(api.GetMaskAttr(), prim, what="mask")
             polygon_attr = api.GetMaskPolygonAttr()
-            if polygon_attr and polygon_attr.HasAuthoredValue():
-                poly = np.asarray(polygon_attr.Get(self.tc), dtype=np.float64).reshape(-1, 2)
+            if self._authored(polygon_attr) is not None:
+                poly = np.asarray(self._authored(polygon_attr), dtype=np.float64).reshape(-1, 2)
                 if len(poly) < 3 or not np.all(np.isfinite(poly)):
                     self.problems.add(prim.GetPath(), polygon_attr.GetName(),
                                       f"{len(poly)} points (expected ≥ 3 finite plate-pixel points)")
@@ -1047,7 +1121,9 @@ class _Reader:
                               f"{spec.model!r} (expected one of {', '.join(qc.MODELS)})")
         for key in ("c00", "c01", "c10", "c11"):
             attr = getattr(api, f"Get{key.capitalize()}Attr")()
-            value = attr.Get(self.tc) if attr and attr.HasAuthoredValue() else None
+            value = self._authored(attr)
+            if value is None and attr and attr.GetPath() in self.bad_attrs:
+                continue  # reported: of the wrong type or outside its domain
             if value is None:
                 if spec.model == qc.MODEL_DIFFUSE:
                     self.problems.add(prim.GetPath(), attr.GetName(),

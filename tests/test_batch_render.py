@@ -349,9 +349,9 @@ def test_ctrl_c_in_a_terminal_stops_the_render_quietly(anim, tmp_path):
 
 @pytest.mark.parametrize("args, expect", [
     (["--scheduler", "localhost:8786"], "--scheduler 'localhost:8786': expected a Dask scheduler address"),
-    (["--workers", "0"], "--workers 0: expected ≥ 1"),
-    (["--dask-local", "0"], "--dask-local 0: expected ≥ 1"),
-    (["--retries", "-1"], "--retries -1: expected ≥ 0"),
+    (["--workers", "0"], "--workers 0: expected 1…1024"),
+    (["--dask-local", "0"], "--dask-local 0: expected 1…1024 workers"),
+    (["--retries", "-1"], "--retries -1: expected 0…100"),
 ])
 def test_bad_options_write_nothing(anim, tmp_path, capsys, args, expect):
     path, _, _ = anim

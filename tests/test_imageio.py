@@ -148,3 +148,16 @@ def test_depth_channel_found_by_layered_name(tmp_path):
     write_exr(path2, {"R": np.full((h, w), 2.0), "G": np.zeros((h, w)), "B": np.zeros((h, w))},
               half=False, compression="zip")
     np.testing.assert_array_equal(read_channel(path2, DEPTH_CHANNELS), 2.0)  # ClearGrasp: depth in R
+
+
+@pytest.mark.parametrize("compression", ["none", "zip", "zips", "piz", "rle", "dwaa", "dwab", "pxr24", "b44"])
+def test_every_offered_compression_writes(tmp_path, compression):
+    """Every --compression value qcusd offers writes a readable EXR ("none" is OpenEXR's
+    NO_COMPRESSION, which once crashed the writer)."""
+    from qcusd.imageio import EXR_COMPRESSIONS
+
+    assert compression in EXR_COMPRESSIONS
+    path = str(tmp_path / f"{compression}.exr")
+    write_exr(path, {"ao.A": np.full((8, 8), 0.5, np.float32)}, compression=compression)
+    back, _ = read_exr(path)
+    np.testing.assert_allclose(back["ao.A"], 0.5, atol=1e-2)

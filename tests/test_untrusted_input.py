@@ -968,3 +968,117 @@ def test_all_zero_proxy_mask(shot, tmp_path, capsys):
     stage.GetRootLayer().Save()
     assert authored(shot, "/Shot/Proxies/Ground", "qc:proxy:mask").path == "./groundmask.png"
     assert_valid_with_note(shot, tmp_path, capsys, "qc:proxy:mask")
+
+
+# --------------------------------------------------------------------------------------------
+# Findings of the fuzz suite (tests/test_fuzz_shots.py), each a named regression test
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("prim, attr, type_name, value, fragment", [
+    ("/Shot/Materials/Object", "qc:c00", Sdf.ValueTypeNames.Token, "not_a_colour", "has type token"),
+    ("/Shot/Plate", "qc:file", Sdf.ValueTypeNames.TokenArray, ["a", "b"], "has type token[]"),
+    ("/Shot/CG/Object/Cube", "points", Sdf.ValueTypeNames.String, "not points", "has type string"),
+    ("/Shot/CG/Object/Cube", "points", Sdf.ValueTypeNames.Float2Array, [(0.0, 1.0)] * 8, "has type float2[]"),
+    ("/Shot/CG/Object/Cube", "faceVertexCounts", Sdf.ValueTypeNames.String, "4 4 4", "has type string"),
+    ("/Shot/CG/Object/Cube", "faceVertexIndices", Sdf.ValueTypeNames.Int2Array, [(0, 1)] * 12, "has type int2[]"),
+    ("/Shot/Proxies/Ground", "axis", Sdf.ValueTypeNames.Token, "Q", "'Q'"),
+    ("/Shot/Lights/Sun", "xformOpOrder", Sdf.ValueTypeNames.TokenArray, ["xformOp:garbage"], "which the prim does not have"),
+], ids=["c00-token", "file-token-array", "points-string", "points-float2", "counts-string",
+        "indices-int2", "axis-garbage", "xformOpOrder-garbage"])
+def test_fuzz_wrong_types_and_tokens_are_one_line_errors(prim, attr, type_name, value, fragment, shot, tmp_path,
+                                                         capsys):
+    retype(shot, prim, attr, type_name, value)
+    assert_rejected(shot, tmp_path, capsys, prim, attr, fragment)
+
+
+def test_fuzz_xform_op_of_the_wrong_type_is_one_line(shot, tmp_path, capsys):
+    stage = edit(shot)
+    xf = UsdGeom.Xformable(stage.GetPrimAtPath("/Shot/Lights/Sun"))
+    ops = [op.GetOpName() for op in xf.GetOrderedXformOps()]
+    stage.GetPrimAtPath("/Shot/Lights/Sun").CreateAttribute("xformOp:translate:bad", Sdf.ValueTypeNames.Token).Set("x")
+    xf.GetXformOpOrderAttr().Set(ops + ["xformOp:translate:bad"])
+    stage.GetRootLayer().Save()
+    assert_rejected(shot, tmp_path, capsys, "/Shot/Lights/Sun", "xformOpOrder", "cannot evaluate")
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--spp", "99999999999999999999"], "--spp"),
+    (["--frames", "1-100000000000000000000"], "--frames"),
+    (["--workers", "100000"], "--workers"),
+], ids=["spp-huge", "frames-huge", "workers-huge"])
+def test_fuzz_absurd_options_are_one_line_errors(args, fragment, shot, tmp_path, capsys):
+    before = tree(tmp_path)
+    code, out, err = cli(["render", shot, "-o", tmp_path / "out", "-q", *args], capsys)
+    assert_one_line_error(code, err, fragment)
+    assert_nothing_new(before, tmp_path, tmp_path / "out")
+
+
+def test_fuzz_fifo_sublayer_does_not_hang(shot, tmp_path):
+    folder = os.path.dirname(shot)
+    os.mkfifo(os.path.join(folder, "fifo.usda"))
+    layer = Sdf.Layer.FindOrOpen(shot)
+    layer.subLayerPaths.append("./fifo.usda")
+    layer.Save()
+    assert_rejected_subprocess(shot, tmp_path, "fifo.usda", "not a regular file")
+
+
+def test_fuzz_end_before_start_is_refused_by_check_too(shot, tmp_path, capsys):
+    stage = edit(shot)
+    stage.SetStartTimeCode(5)
+    stage.SetEndTimeCode(1)
+    stage.GetRootLayer().Save()
+    assert_rejected(shot, tmp_path, capsys, "endTimeCode 1 is before startTimeCode 5")
+
+
+def test_fuzz_nul_byte_in_a_text_layer(shot, tmp_path, capsys):
+    data = open(shot, "rb").read()
+    i = data.index(b"def ")
+    with open(shot, "wb") as f:
+        f.write(data[:i] + b"\0" + data[i:])
+    assert_rejected(shot, tmp_path, capsys, "NUL byte")
+
+
+@pytest.mark.parametrize("key, value, fragment", [
+    ("upAxis", "Q", "upAxis 'Q'"),
+    ("metersPerUnit", float("nan"), "metersPerUnit = nan"),
+    ("timeCodesPerSecond", float("inf"), "timeCodesPerSecond = inf"),
+    ("framesPerSecond", -24.0, "= -24"),  # timeCodesPerSecond falls back to it: both are named
+])
+def test_fuzz_stage_metadata_is_checked(key, value, fragment, shot, tmp_path, capsys):
+    layer = Sdf.Layer.FindOrOpen(shot)
+    layer.pseudoRoot.SetInfo(key, value)
+    layer.Save()
+    assert_rejected(shot, tmp_path, capsys, fragment)
+
+
+def test_fuzz_corrupt_binary_layer_is_refused_without_a_crash_report(shot, tmp_path):
+    """A crate file with three bytes flipped made USD's C++ reader abort the process (SIGABRT)
+    and write a crash report into $TMPDIR; qcusd now reads binary layers in a child first."""
+    folder = os.path.dirname(shot)
+    crate = os.path.join(folder, "shot.usdc")
+    Sdf.Layer.FindOrOpen(shot).Export(crate)
+    b = bytearray(open(crate, "rb").read())
+    for pos, xor in ((383, 86), (5325, 60), (2742, 59)):  # the fuzz suite's reproducer
+        b[pos * len(b) // 10000] ^= xor
+    open(crate, "wb").write(bytes(b))
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    env = dict(_env(), TMPDIR=str(tmp))
+    proc = subprocess.run([sys.executable, "-m", "qcusd", "check", crate], capture_output=True, text=True,
+                          env=env, timeout=SUBPROCESS_TIMEOUT)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [l for l in proc.stderr.splitlines() if l.startswith("qcusd: error:")]
+    assert lines and "corrupt binary layer" in lines[0] and "Traceback" not in proc.stderr
+    assert os.listdir(tmp) == []  # no crash report left behind
+
+
+@pytest.mark.parametrize("rel, fragment", [("products", "products: target </Render/Nope>"),
+                                           ("orderedVars", "orderedVars: target </Render/Nope>")])
+def test_fuzz_render_relationships_to_missing_prims(rel, fragment, shot, tmp_path, capsys):
+    set_product_name(shot, "shot.####.exr")
+    stage = edit(shot)
+    prim = stage.GetPrimAtPath("/Render/Settings" if rel == "products" else "/Render/Products/Comp")
+    prim.GetRelationship(rel) or prim.CreateRelationship(rel)
+    prim.GetRelationship(rel).AddTarget("/Render/Nope")
+    stage.GetRootLayer().Save()
+    assert_rejected(shot, tmp_path, capsys, fragment)

@@ -36,8 +36,9 @@ def _product(shot: Shot):
 
 
 def product_problems(shot: Shot) -> list[str]:
-    """Every RenderSettings' ``products`` target that is no UsdRender.Product (a missing prim,
-    or another kind): the render would otherwise ignore what the shot asks for."""
+    """Every RenderSettings' ``products`` target that is no UsdRender.Product, and every
+    Product's ``orderedVars`` target that is no UsdRender.Var (a missing prim, or another kind):
+    the render would otherwise ignore what the shot asks for."""
     from pxr import UsdRender
 
     stage = shot.stage
@@ -45,13 +46,17 @@ def product_problems(shot: Shot) -> list[str]:
     if stage is None:
         return out
     for prim in stage.Traverse():
-        if not prim.IsA(UsdRender.Settings):
+        if prim.IsA(UsdRender.Settings):
+            rel, want, kind_name = UsdRender.Settings(prim).GetProductsRel(), UsdRender.Product, "UsdRender.Product"
+        elif prim.IsA(UsdRender.Product):
+            rel, want, kind_name = UsdRender.Product(prim).GetOrderedVarsRel(), UsdRender.Var, "UsdRender.Var"
+        else:
             continue
-        for target in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets():
+        for target in rel.GetForwardedTargets():
             tp = stage.GetPrimAtPath(target)
-            if not tp or not tp.IsA(UsdRender.Product):
+            if not tp or not tp.IsA(want):
                 kind = "does not exist" if not tp else f"is a {tp.GetTypeName() or 'typeless prim'}"
-                out.append(f"<{prim.GetPath()}>.products: target <{target}> {kind} (expected a UsdRender.Product)")
+                out.append(f"<{prim.GetPath()}>.{rel.GetName()}: target <{target}> {kind} (expected a {kind_name})")
     return out
 
 
