@@ -48,13 +48,17 @@ class Domain:
     def first_outside(self, value):
         """The first component outside the domain (for the message), or None."""
         a = np.atleast_1d(np.asarray(value, dtype=np.float64)).ravel()
-        for x in a:
-            if not self.contains(x):
-                return int(x) if np.isfinite(x) and float(x).is_integer() else float(x)
-        return None
+        with np.errstate(invalid="ignore"):
+            lo_ok = a > self.lo if self.lo_open else a >= self.lo
+            hi_ok = a < self.hi if self.hi_open else a <= self.hi
+        bad = np.flatnonzero(~(np.isfinite(a) & lo_ok & hi_ok))
+        if not len(bad):
+            return None
+        x = a[bad[0]]
+        return int(x) if np.isfinite(x) and float(x).is_integer() else float(x)
 
 
-_BOUND = re.compile(r"^(>|≥|>=|<|≤|<=)\s*(\S+)$")
+_BOUND = re.compile(r"^(>=|<=|>|≥|<|≤)\s*(\S+)$")
 _INTERVAL = re.compile(r"^([\[(])\s*(\S+)\s*,\s*(\S+)\s*([\])])$")
 
 
@@ -66,13 +70,17 @@ def parse(text: str) -> Domain:
     m = _BOUND.match(t)
     if m:
         op, v = m.group(1), float(m.group(2))
+        if math.isnan(v):
+            raise ValueError(f"domain {text!r}: a NaN bound")
         if op in (">", "≥", ">="):
             return Domain(t, lo=v, lo_open=op == ">")
         return Domain(t, hi=v, hi_open=op == "<")
     m = _INTERVAL.match(t)
     if m:
-        return Domain(t, lo=float(m.group(2)), hi=float(m.group(3)), lo_open=m.group(1) == "(",
-                      hi_open=m.group(4) == ")")
+        lo, hi = float(m.group(2)), float(m.group(3))
+        if not lo <= hi:  # also NaN
+            raise ValueError(f"domain {text!r}: expected lower bound ≤ upper bound")
+        return Domain(t, lo=lo, hi=hi, lo_open=m.group(1) == "(", hi_open=m.group(4) == ")")
     raise ValueError(f"domain {text!r}: expected finite, > a, ≥ a, < a, ≤ a or an interval [a, b]")
 
 

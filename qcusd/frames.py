@@ -33,7 +33,10 @@ class FrameRange(Sequence):
     def __len__(self) -> int:
         if self.end < self.start:
             return 0
-        return int((self.end - self.start) / self.step + 1e-9) + 1
+        n = int((self.end - self.start) / self.step + 1e-9) + 1  # a step's rounding error is no gap
+        if self.start + (n - 1) * self.step > self.end + 1e-12 * max(1.0, abs(self.end)):
+            n -= 1  # …but the last frame never lies past the end
+        return n
 
     def __getitem__(self, index):
         n = len(self)
@@ -55,10 +58,8 @@ class FrameRange(Sequence):
             t = float(time)
         except (TypeError, ValueError):
             return False
-        if not (self.start <= t <= self.end + 1e-9):
-            return False
         k = round((t - self.start) / self.step)
-        return float(self.start + k * self.step) == t
+        return 0 <= k < len(self) and float(self.start + k * self.step) == t
 
     def __repr__(self) -> str:
         return f"FrameRange({self.start:g}, {self.end:g}, {self.step:g}; {len(self)} frames)"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import sys
 import tempfile
 import threading
@@ -37,6 +38,10 @@ def image_info(path: str) -> ImageInfo:
 
     if not os.path.isfile(path):
         raise ImageError(f"{path}: no such file" if not os.path.isdir(path) else f"{path}: is a folder (expected an image file)")
+    real = os.path.realpath(path)
+    if any(real == r or real.startswith(r + os.sep) for r in ("/proc", "/sys", "/dev")):
+        raise ImageError(f"{path}: is under {real.split(os.sep)[1] and '/' + real.split(os.sep)[1]} (expected an image "
+                         "file on a real filesystem; kernel files there can block a reader for ever)")
     inp = _open(path)
     if inp is None:
         raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
@@ -164,7 +169,10 @@ def read_matte(path: str) -> np.ndarray:
 def _file_mode(path: str) -> int:
     """The existing file's permission bits, else 0o666 less the process umask."""
     try:
-        return os.stat(path).st_mode & 0o7777
+        st = os.lstat(path)
+        if stat.S_ISREG(st.st_mode):  # a planted symlink's target lends it no setuid bits
+            return st.st_mode & 0o777
+        raise FileNotFoundError(path)
     except FileNotFoundError:
         umask = os.umask(0)
         os.umask(umask)

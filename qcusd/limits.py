@@ -71,3 +71,8 @@ def check_image_size(path: str, width: int, height: int, channels: int) -> None:
                          "(raise it with --max-image-pixels)")
     if channels > MAX_IMAGE_CHANNELS:
         raise ImageError(f"{path}: {channels} channels (expected at most {MAX_IMAGE_CHANNELS})")
+    # every channel is decoded as float32: bound the decoded size too (4 channels at the limit)
+    if width * height * max(channels, 1) > 4 * limit:
+        raise ImageError(f"{path}: {width}x{height} with {channels} channels decodes to "
+                         f"{width * height * channels * 4 / 2**30:.1f} GiB, over the limit of {4 * limit * 4 / 2**30:.0f} "
+                         "GiB (raise it with --max-image-pixels)")

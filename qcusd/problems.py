@@ -35,7 +35,10 @@ class Problems:
     notes: list[str] = field(default_factory=list)
 
     def add(self, where, prop: str | None, message: str) -> None:
-        self.items.append(Problem(str(where), prop, message))
+        message = str(message)
+        if len(message) > _MAX_LINE:  # a value may be megabytes: keep what is ever printed
+            message = message[:_MAX_LINE] + " …"
+        self.items.append(Problem(str(where)[:_MAX_LINE], prop, message))
 
     def note(self, message: str) -> None:
         self.notes.append(message)

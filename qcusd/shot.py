@@ -30,7 +30,7 @@ from .usdgeom import gprim_params, mesh_geometry, mesh_triangles, plate_camera, 
 from .values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, Receives, RenderSettings,
                      ShadowModelSpec)
 
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade  # noqa: E402  (after qcusd registers schemas)
+from pxr import Ar, Gf, Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade  # noqa: E402  (after qcusd registers schemas)
 
 DISTANT_TYPES = ("DistantLight",)
 MAX_DEPTH = 1e10  # a decoded depth beyond this (world units) is no data
@@ -53,7 +53,8 @@ class Plate:
     #: an absolute path with frame tokens (``####``, ``<F>``, ``<F4>``) when qc:file is a sequence
     pattern: str | None = None
 
-    FRAME_TOKENS = re.compile(r"#+|<F(\d*)>")
+    FRAME_TOKENS = re.compile(r"#+|<F(\d{0,9})>")
+    MAX_TOKEN_WIDTH = 32  # a frame number padded wider than this is no file name anyone means
 
     @staticmethod
     def has_frame_tokens(path: str) -> bool:
@@ -65,6 +66,9 @@ class Plate:
         ``<F4>`` (padded to 4) replaced by the frame ``time`` (3 decimals if not integral)."""
         def sub(m: re.Match) -> str:
             width = len(m.group(0)) if m.group(0).startswith("#") else int(m.group(1) or 0)
+            if width > Plate.MAX_TOKEN_WIDTH:
+                raise ShotError(f"{path[:80]!r}: a frame token {m.group(0)[:40]!r} of width {width} (expected at most "
+                                f"{Plate.MAX_TOKEN_WIDTH} digits)")
             if float(time).is_integer():
                 return f"{int(time):0{width}d}"
             return f"{time:0{width + 4 if width else 0}.3f}"
@@ -212,6 +216,7 @@ def open_stage(path: str) -> Usd.Stage:
     if not os.path.isfile(path):
         raise ShotError(f"{path}: no such file (expected a USD shot)")
     layers = _layer_files(path)  # held open until the stage has them
+    _check_composed_size(layers, path)
     try:
         stage = Usd.Stage.Open(path)
     except Tf.ErrorException as exc:
@@ -315,6 +320,12 @@ def _layer_files(path: str) -> list:
         if len(seen) > _MAX_LAYERS:
             raise ShotError(f"{path}: more than {_MAX_LAYERS} layers in its composition (expected fewer)")
         where = path if parent is None else f"{parent}: @{asset}@"
+        package, packaged = Ar.SplitPackageRelativePathOuter(file)
+        if packaged:  # ok.usdz[inner.usda]: the package is the file; its inner layer is walked too
+            real = os.path.realpath(package)
+        if _virtual_file(real):
+            raise ShotError(f"{where}: {real} is under {_virtual_file(real)} (expected a USD layer on a real "
+                            "filesystem; kernel files there can block a reader for ever)")
         try:
             st = os.stat(real)
         except OSError:
@@ -322,11 +333,11 @@ def _layer_files(path: str) -> list:
         if not stat.S_ISREG(st.st_mode):
             raise ShotError(f"{where}: {real} is not a regular file (expected a USD layer; a pipe or device "
                             "would block the reader)")
-        problem = _text_layer_problem(real) or _crate_layer_problem(real)
+        problem = None if packaged else (_text_layer_problem(real) or _crate_layer_problem(real))
         if problem:
             raise ShotError(f"{where}: {real} {problem}")
         try:
-            layer = Sdf.Layer.FindOrOpen(real)
+            layer = Sdf.Layer.FindOrOpen(file if packaged else real)
         except Tf.ErrorException:
             continue  # USD reports the parse error when the stage opens
         except UnicodeDecodeError:
@@ -334,10 +345,98 @@ def _layer_files(path: str) -> list:
         if layer is None:
             continue
         held.append(layer)
-        for dep in layer.GetCompositionAssetDependencies():
-            if dep and "://" not in dep:
-                todo.append((layer.ComputeAbsolutePath(dep), real, dep))
+        deps = list(layer.GetCompositionAssetDependencies())
+        for clip_set in _clip_assets(layer):  # value clips: layers USD opens too
+            deps.append(clip_set)
+        for dep in deps:
+            if not dep:
+                continue
+            target = dep
+            if dep.startswith("`") and dep.endswith("`"):  # an expression: what USD will open
+                result = Sdf.VariableExpression(dep).Evaluate(dict(layer.expressionVariables))
+                if result.errors or not isinstance(result.value, str) or not result.value:
+                    continue  # USD reports it
+                target = result.value
+            todo.append((layer.ComputeAbsolutePath(target), real, dep))
     return held
+
+
+def _check_composed_size(layers: list, path: str) -> None:
+    """ShotError when the stage would compose more than MAX_PRIMS prims: an upper bound from the
+    layer graph (each layer's prim specs, plus for every sublayer, reference and payload the
+    bound of what it brings), worked out before USD composes anything — a few small files that
+    reference each other tenfold per level would otherwise take all memory first."""
+    by_path = {os.path.realpath(l.realPath): l for l in layers if l.realPath}
+    arcs: dict[str, tuple[int, list[str]]] = {}
+    for real, layer in by_path.items():
+        count, targets = 0, []
+
+        def visit(p, layer=layer, targets=targets):
+            nonlocal count
+            if not p.IsPrimPath():
+                return
+            count += 1
+            spec = layer.GetPrimAtPath(p)
+            for items in (spec.referenceList.GetAddedOrExplicitItems(), spec.payloadList.GetAddedOrExplicitItems()):
+                for arc in items:
+                    asset = arc.assetPath
+                    targets.append(os.path.realpath(layer.ComputeAbsolutePath(asset)) if asset else real)
+
+        layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+        targets += [os.path.realpath(layer.ComputeAbsolutePath(s)) for s in layer.subLayerPaths if s]
+        arcs[real] = (count, targets)
+    sizes: dict[str, int] = {}
+
+    def size(real: str, depth: int = 0) -> int:
+        if real in sizes:
+            return sizes[real]
+        if real not in arcs or depth > 256:
+            return 0
+        sizes[real] = 0  # a cycle adds nothing (USD refuses it)
+        count, targets = arcs[real]
+        total = count
+        for t in targets:
+            total += count if t == real else size(t, depth + 1)  # an internal arc: at most the layer
+            if total > MAX_PRIMS:
+                break
+        sizes[real] = min(total, MAX_PRIMS + 1)
+        return sizes[real]
+
+    root = os.path.realpath(path)
+    if size(root) > MAX_PRIMS:
+        raise ShotError(f"{path}: its layers would compose more than {MAX_PRIMS} prims (sublayers, references "
+                        f"and payloads multiplied out; expected a shot of at most {MAX_PRIMS})")
+
+
+def _virtual_file(path: str) -> str | None:
+    """/proc, /sys or /dev when ``path`` lies there (files that may block any reader)."""
+    for root in ("/proc", "/sys", "/dev"):
+        if path == root or path.startswith(root + os.sep):
+            return root
+    return None
+
+
+def _clip_assets(layer) -> list[str]:
+    """The asset paths of every prim's value clips (assetPaths, manifestAssetPath) in a layer."""
+    out = []
+
+    def visit(path):
+        if not path.IsPrimPath():
+            return
+        spec = layer.GetPrimAtPath(path)
+        clips = spec.GetInfo("clips") if spec and spec.HasInfo("clips") else None
+        for clip_set in (clips or {}).values():
+            if not isinstance(clip_set, dict):
+                continue
+            for key in ("assetPaths", "manifestAssetPath"):
+                value = clip_set.get(key)
+                for a in (value if isinstance(value, (list, tuple)) else [value]):
+                    p = getattr(a, "path", None)
+                    if p:
+                        out.append(p)
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    return out
 
 
 def read_shot(path: str) -> Shot:
@@ -561,7 +660,13 @@ class _Reader:
                     self.problems.add(prim.GetPath(), name,
                                       f"has type {authored} (expected {attr_def.GetTypeName()})")
                     continue
-            times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
+            try:
+                times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
+            except Tf.ErrorException as exc:  # e.g. a value clip's manifest that does not parse
+                self.bad_attrs.add(attr.GetPath())
+                self.problems.add(prim.GetPath(), name, f"its time samples cannot be read "
+                                                        f"({_usd_error_reason(_tf_text(exc))})")
+                continue
             allowed = attr_def.GetMetadata("allowedTokens") if attr_def else None
             if allowed:
                 for tc in times:
@@ -649,15 +754,25 @@ class _Reader:
                 pattern = attr.GetPropertyStack(Usd.TimeCode.Default())[0].layer.ComputeAbsolutePath(value.path)
                 # a range too long for one batch: the frames a render names are checked then
                 wanted = self.frames if len(self.frames) <= MAX_FRAMES else self.frames[:1]
-                for t in wanted:
-                    f = Plate.expand_frame(pattern, t)
-                    if os.path.isfile(f):
-                        files[t] = f
-                    else:
-                        self.problems.add(prim.GetPath(), attr.GetName(),
-                                          f"frame {t:g}: {os.path.basename(f)} does not exist (expected one "
-                                          f"file per frame of the sequence @{value.path}@)")
-                path = files[min(files)] if len(files) == len(wanted) else None
+                missing = []
+                try:
+                    for t in wanted:
+                        f = Plate.expand_frame(pattern, t)
+                        if os.path.isfile(f):
+                            files[t] = f
+                        else:
+                            missing.append((t, f))
+                except ShotError as exc:
+                    self.problems.add(prim.GetPath(), attr.GetName(), str(exc))
+                    wanted, missing = (), []
+                if missing:  # once, with the count: a sequence of thousands missing is one problem
+                    t, f = missing[0]
+                    more = (f" and {len(missing) - 1} other frames' files do not exist" if len(missing) > 1
+                            else " does not exist")
+                    self.problems.add(prim.GetPath(), attr.GetName(),
+                                      f"frame {t:g}: {os.path.basename(f)}{more} (expected one "
+                                      f"file per frame of the sequence @{value.path}@)")
+                path = files[min(files)] if wanted and len(files) == len(wanted) else None
             else:
                 path = self._asset(attr, prim)
             if path is None and not (attr and attr.HasAuthoredValue()):
@@ -677,7 +792,7 @@ class _Reader:
                 self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {name} has {len(info.channels)} channel"
                                    f"{'s' if len(info.channels) != 1 else ''} {info.channels}: read as a gray plate "
                                    "(its first channel repeated into R, G and B)")
-            if info.format in ("uint16", "int16", "uint32", "int32"):
+            if info.format in ("uint16", "int16", "uint", "int", "uint32", "int32"):
                 bits = 16 if "16" in info.format else 32
                 self.problems.note(f"<{prim.GetPath()}>.{attr.GetName()}: {name} is {bits}-bit: its values are read "
                                    f"as encoded colours in [0, 1] (value / {2 ** bits - 1}), like an 8-bit plate's")
@@ -1178,7 +1293,7 @@ def _numeric(attr: Usd.Attribute, tc: Usd.TimeCode):
     the text "unreadable" when USD cannot give it."""
     try:
         value = attr.Get(tc)
-    except Exception:  # noqa: BLE001 - a value USD cannot convert is reported, not raised
+    except Exception:  # noqa: BLE001 - a value USD cannot convert (or a clip it cannot read)
         return "unreadable"
     if value is None or isinstance(value, (str, bool, Sdf.AssetPath)):
         return None

@@ -1082,3 +1082,125 @@ def test_fuzz_render_relationships_to_missing_prims(rel, fragment, shot, tmp_pat
     prim.GetRelationship(rel).AddTarget("/Render/Nope")
     stage.GetRootLayer().Save()
     assert_rejected(shot, tmp_path, capsys, fragment)
+
+
+# --------------------------------------------------------------------------------------------
+# Findings of the security review, each a named regression test
+# --------------------------------------------------------------------------------------------
+
+def _reference_layer(shot, asset, metadata=None):
+    """Add a prim referencing ``asset`` (as authored) to the shot's root layer."""
+    layer = Sdf.Layer.FindOrOpen(shot)
+    if metadata:
+        layer.expressionVariables = metadata
+    spec = Sdf.CreatePrimInLayer(layer, "/Shot/Ref")
+    spec.specifier = Sdf.SpecifierDef
+    spec.referenceList.Prepend(Sdf.Reference(asset))
+    layer.Save()
+
+
+@pytest.mark.parametrize("how", ["expression", "uri-like", "plain"])
+def test_review_fifo_reached_by_any_asset_path_does_not_hang(how, shot, tmp_path):
+    fifo_dir = tmp_path / "fifo"
+    fifo_dir.mkdir()
+    os.mkfifo(fifo_dir / "p.usda")
+    if how == "expression":
+        _reference_layer(shot, f'`"{fifo_dir}/${{X}}.usda"`', {"X": "p"})
+    elif how == "uri-like":
+        _reference_layer(shot, f"{tmp_path}/x://../fifo/p.usda")
+    else:
+        _reference_layer(shot, f"{fifo_dir}/p.usda")
+    assert_rejected_subprocess(shot, tmp_path, "not a regular file")
+
+
+def test_review_kernel_files_are_never_read(shot, tmp_path, capsys):
+    retype(shot, "/Shot/Plate", "qc:file", Sdf.ValueTypeNames.Asset, Sdf.AssetPath("/proc/self/status"))
+    assert_rejected(shot, tmp_path, capsys, "qc:file", "/proc")
+    layer = Sdf.Layer.FindOrOpen(shot)
+    layer.subLayerPaths.append("/proc/self/status")
+    layer.Save()
+    code, out, err = cli(["check", shot], capsys)
+    assert code == 2 and "under /proc" in err
+
+
+def test_review_frame_token_width_is_bounded(shot, tmp_path, capsys):
+    set_product_name(shot, "x.<F100000000>.exr")  # zero-padded to 10^8 digits: gigabytes of name
+    assert_rejected(shot, tmp_path, capsys, "productName", "width 100000000")
+
+
+@pytest.mark.parametrize("name", ["{shot}.summary.json/f.exr", ".qcusd.lock/f.exr"])
+def test_review_product_names_cannot_take_the_batch_files(name, shot, tmp_path, capsys):
+    set_product_name(shot, name.format(shot=os.path.basename(os.path.dirname(shot))))
+    out_dir = tmp_path / "out"
+    code, out, err = cli(["render", shot, "-o", out_dir, "-q"], capsys)
+    assert_one_line_error(code, err, "productName", "takes")
+
+
+def test_review_long_name_counts_the_temporary_name(shot, tmp_path, capsys):
+    set_product_name(shot, "A" * 245 + ".exr")
+    code, out, err = cli(["render", shot, "-o", tmp_path / "out", "-q"], capsys)
+    assert_one_line_error(code, err, "productName", "temporary name")
+
+
+def test_review_lock_file_that_is_a_fifo_does_not_block(shot, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    os.mkfifo(out_dir / ".qcusd.lock")
+    code, out, err = cli(["render", shot, "-o", out_dir, "-q"], capsys)
+    assert_one_line_error(code, err, ".qcusd.lock", "not a regular file")
+
+
+def test_review_planted_symlink_lends_no_mode(shot, tmp_path, capsys):
+    target = tmp_path / "suid"
+    target.write_bytes(b"x")
+    os.chmod(target, 0o6777)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    os.symlink(target, out_dir / "shot.0001.exr")
+    code, out, err = cli(["render", shot, "-o", out_dir, "-q"], capsys)
+    assert code == 0, err
+    mode = os.stat(out_dir / "shot.0001.exr", follow_symlinks=False).st_mode
+    assert not os.path.islink(out_dir / "shot.0001.exr") and mode & 0o7000 == 0
+    assert target.read_bytes() == b"x"
+
+
+def test_review_domain_parser_and_search():
+    from qcusd import domains
+
+    assert domains.parse(">=0").contains(0.0) and domains.parse("<=1").contains(1.0)
+    with pytest.raises(ValueError):
+        domains.parse("[1, 0]")
+    big = np.zeros(3_000_000)
+    big[-1] = np.nan
+    assert math.isnan(domains.parse("finite").first_outside(big))  # vectorised: milliseconds
+
+
+def test_review_frame_range_never_passes_its_end():
+    from qcusd.frames import FrameRange
+
+    r = FrameRange(0.0, 999.9999995, 1000.0)
+    assert list(r) == [0.0] and 1000.0 not in r
+    assert list(FrameRange(0.5, 3.4999999995)) == [0.5, 1.5, 2.5]
+    assert len(FrameRange(0.0, 1.0, 0.1)) == 11
+
+
+def test_review_reference_fan_out_bomb_is_refused_before_composing(shot, tmp_path, capsys):
+    """Eight small files, each with ten prims referencing the level below: 10^8 prims if USD
+    composed them (over 100 GB). The bound from the layer graph refuses it at once."""
+    folder = os.path.dirname(shot)
+    for level in range(8):
+        layer = Sdf.Layer.CreateNew(os.path.join(folder, f"level{level}.usda"))
+        root = Sdf.CreatePrimInLayer(layer, "/Root")
+        root.specifier = Sdf.SpecifierDef
+        layer.defaultPrim = "Root"
+        for k in range(10 if level else 0):
+            child = Sdf.CreatePrimInLayer(layer, f"/Root/C{k}")
+            child.specifier = Sdf.SpecifierDef
+            child.referenceList.Prepend(Sdf.Reference(f"./level{level - 1}.usda"))
+        layer.Save()
+    _reference_layer(shot, "./level7.usda")
+    import time
+
+    t0 = time.perf_counter()
+    assert_rejected(shot, tmp_path, capsys, "would compose more than")
+    assert time.perf_counter() - t0 < 60

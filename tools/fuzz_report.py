@@ -1,9 +1,9 @@
 """Run the untrusted-shot fuzz cases (tests/fuzzkit.py) outside pytest and print the outcome
 table and every distinct finding, e.g. for the README's counts:
 
-    PYTHONPATH=. .venv/bin/python tools/fuzz_report.py                      # fast profile (~60 cases)
-    PYTHONPATH=. .venv/bin/python tools/fuzz_report.py --profile medium     # ~210 cases, subprocesses
-    PYTHONPATH=. .venv/bin/python tools/fuzz_report.py --profile long       # ~1060, mostly in-process
+    .venv/bin/python tools/fuzz_report.py                      # fast profile (~60 cases)
+    .venv/bin/python tools/fuzz_report.py --profile medium     # ~210 cases, subprocesses
+    .venv/bin/python tools/fuzz_report.py --profile long       # ~1060, mostly in-process
     ... --groups product,output --mode inprocess --json out.json --notes --list
 
 The cases are the ones ``tests/test_fuzz_shots.py`` runs for the same profile (Hypothesis with

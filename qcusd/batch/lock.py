@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 import time as _time
 
 from ..exceptions import QcusdError
+from .outputs import OutputError
 
 LOCK_NAME = ".qcusd.lock"
 
@@ -108,10 +110,13 @@ def lock_output_folder(folder: str) -> FolderLock:
         try:
             # read-only: flock needs no more, and a descriptor open for writing would keep the
             # file system from being remounted read-only while the render runs
-            fd = os.open(path, os.O_RDONLY | os.O_CREAT | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOFOLLOW", 0),
-                         0o644)
+            fd = os.open(path, os.O_RDONLY | os.O_CREAT | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
+                         | getattr(os, "O_NOFOLLOW", 0), 0o644)
         except OSError as exc:
             raise folder_error(folder, exc) from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # a FIFO planted there would block the open
+            os.close(fd)
+            raise OutputError(f"{path}: is not a regular file (expected qcusd's lock file, or nothing)")
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 
+from ..exceptions import QcusdError
 from ..shot import Plate, Shot
 
 
@@ -70,17 +71,28 @@ def output_stems(shot: Shot, out_dir: str, times, *, allow_absolute: bool = Fals
     """Every frame's output stem, resolved and confined to ``out_dir`` (qcusd.batch.outputs);
     OutputError naming the RenderProduct's productName and the resolved path otherwise, and
     when two frames would share a name."""
-    from .outputs import OutputError, confine
+    from .outputs import OutputError, confine, reserved_names
 
     pattern = product_pattern(shot)
     where = product_where(shot)
     stems = {}
     for t in times:
-        stems[t] = confine(out_dir, frame_stem(shot, out_dir, t, pattern), allow_absolute=allow_absolute,
-                           where=where)
+        try:
+            stem = frame_stem(shot, out_dir, t, pattern)
+        except QcusdError as exc:  # a frame token too wide to expand
+            raise OutputError(f"{where}: {exc}") from None
+        stems[t] = confine(out_dir, stem, allow_absolute=allow_absolute, where=where)
     if len(set(stems.values())) != len(stems):
         raise OutputError(f"{where}: frames do not get distinct output names (expected frame tokens such as "
                           "#### in the RenderProduct's productName)")
+    reserved = reserved_names(out_dir, shot.name)
+    for stem in list(stems.values())[:1] + list(stems.values())[-1:]:
+        for ext in (".exr", ".png", ".json"):
+            target = stem + ext
+            for name in reserved:
+                if target == name or target.startswith(name + os.sep):
+                    raise OutputError(f"{where}: resolves to {target}, which the batch's own "
+                                      f"{os.path.basename(name)} takes (expected another name)")
     return stems
 
 

@@ -85,6 +85,21 @@ def check_output_folder(arg: str | None, default: str, *, what: str = "-o") -> s
     return resolved
 
 
+_MAX_DEPTH = 32  # folders below the output folder that a product name may ask for
+
+
+def _temp_name(base: str, ext: str) -> str:
+    """The longest temporary name qcusd.imageio.atomic_path writes beside ``base + ext``."""
+    return f".{base}{ext}.XXXXXXXX.tmp{ext}"
+
+
+def reserved_names(out_dir: str, shot_name: str) -> tuple[str, ...]:
+    """The files a batch writes into the output folder besides the frames: its summary and lock."""
+    from .lock import LOCK_NAME
+
+    return (os.path.join(out_dir, f"{shot_name}.summary.json"), os.path.join(out_dir, LOCK_NAME))
+
+
 def _inside(path: str, folder: str) -> bool:
     try:
         return os.path.commonpath([path, folder]) == folder
@@ -110,13 +125,19 @@ def confine(out_dir: str, stem: str, *, allow_absolute: bool = False, where: str
     root = _virtual(resolved_folder)
     if root:
         raise OutputError(f"{where}: resolves to {resolved}.exr, under {root} (expected a real folder)")
-    if len(resolved) + 8 >= _PATH_MAX:
-        raise OutputError(f"{where}: resolves to a path of {len(resolved)} characters (expected fewer than {_PATH_MAX})")
+    longest = max(extensions, key=len)
+    if len(os.fsencode(resolved)) + len(_temp_name("", longest)) >= _PATH_MAX:
+        raise OutputError(f"{where}: resolves to a path of {len(os.fsencode(resolved))} bytes (expected fewer than "
+                          f"{_PATH_MAX - len(_temp_name('', longest))})")
+    if _inside(resolved_folder, out_dir) and len(os.path.relpath(resolved_folder, out_dir).split(os.sep)) > _MAX_DEPTH:
+        raise OutputError(f"{where}: resolves to a folder more than {_MAX_DEPTH} levels below the output folder "
+                          "(expected a shallower name)")
     limit = _name_max(resolved_folder)
-    for part in resolved.split(os.sep)[:-1] + [base + max(extensions, key=len)]:
-        if len(part.encode("utf-8", "surrogateescape")) > limit:
-            raise OutputError(f"{where}: resolves to a name of {len(part)} characters in {resolved_folder} "
-                              f"(expected at most {limit})")
+    # the longest name written there is the temporary one the finished file is renamed from
+    for part in resolved.split(os.sep)[:-1] + [_temp_name(base, longest)]:
+        if len(os.fsencode(part)) > limit:
+            raise OutputError(f"{where}: resolves to a name of {len(os.fsencode(part))} bytes in {resolved_folder} "
+                              f"(with its temporary name; expected at most {limit})")
     for ext in extensions:
         target = resolved + ext
         if target == out_dir or _inside(out_dir, target):

@@ -7,9 +7,6 @@ over it, so a failed command leaves the shot as it was (bad input: nothing writt
 
 from __future__ import annotations
 
-import os
-import tempfile
-
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, Vt
 
@@ -36,22 +33,14 @@ def open_stage(path: str) -> Usd.Stage:
 
 
 def save_stage(stage: Usd.Stage, path: str) -> None:
-    """Write the stage's root layer to a temporary file beside ``path`` and rename it over ``path``."""
+    """Write the stage's root layer to a temporary file beside ``path`` and rename it over ``path``
+    (qcusd.imageio.atomic_path, the one atomic writer: it keeps the shot's own permissions)."""
+    from ..imageio import atomic_path
+
     layer = stage.GetRootLayer()
-    folder = os.path.dirname(os.path.abspath(path)) or "."
-    ext = os.path.splitext(path)[1] or ".usda"
-    fd, tmp = tempfile.mkstemp(prefix=".qcusd-", suffix=ext, dir=folder)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         if not layer.Export(tmp):
             raise QcusdError(f"{path}: cannot write the edited stage")
-        from ..imageio import _file_mode
-
-        os.chmod(tmp, _file_mode(path))  # keep the shot's own permissions (mkstemp makes 0600)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def _lights(stage):
