@@ -219,7 +219,10 @@ def test_kill_9_then_resume(anim, tmp_path):
     try:
         deadline = time.time() + 120
         while time.time() < deadline:
-            done = sorted(p.name for p in out.glob("*.json") if not p.name.endswith("summary.json"))
+            # a finished frame's sidecar (pathlib's glob also matches the hidden temporaries, which
+            # a kill may leave half-renamed)
+            done = sorted(p.name for p in out.glob("*.json")
+                          if not p.name.endswith("summary.json") and not p.name.startswith("."))
             if done:
                 break
             assert proc.poll() is None, "qcusd render ended before it could be killed"
