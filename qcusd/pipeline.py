@@ -34,6 +34,9 @@ class FrameResult:
     #: fresnel.F on every frame of the shot, whether or not that proxy is in view (None: decide
     #: from the frame's G-buffer)
     secondary: bool | None = None
+    #: (H, W, 4) the object in real mirrors / through real glass, premultiplied (the compositor's)
+    refl: np.ndarray | None = None
+    refr: np.ndarray | None = None
 
 
 def frame_seed(time: float) -> int:
@@ -150,4 +153,4 @@ class ShotContext:
         if rebuilt:  # an animated camera, proxy or light moved: the read includes the rebuild
             seconds["rebuild"] = sum(self.static_seconds.values())
         secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in shot.proxies)
-        return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary)
+        return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary, result.refl, result.refr)

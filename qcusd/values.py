@@ -367,9 +367,9 @@ class AOVs:
     (H, W) its view depth (+inf where none); ``obj_material`` (H, W) int32 material index
     (−1 where none); ``objlight`` (n, H, W) the t_i and ``objlight_a`` (H, W) the a of the
     object's own illumination, averaged over the pixel's object samples.
-    ``refl``/``refr`` (H, W, 4) premultiplied; ``fresnel``/``thickness`` (H, W).
+    ``fresnel``/``thickness`` (H, W).
     ``refl_hits``/``refr_hits``: what the renderer traced for reflection/refraction receivers;
-    the compositor shades them into ``refl``/``refr`` (the renderer leaves those None).
+    the compositor shades them and returns the images (``CompositeResult.refl``/``refr``).
     The AOV table (:mod:`qcusd.aovs`) says which fields the object pass fills and which the EXR
     layers are made of.
     """
@@ -381,8 +381,6 @@ class AOVs:
     obj_material: np.ndarray
     objlight: np.ndarray
     objlight_a: np.ndarray
-    refl: np.ndarray | None = None
-    refr: np.ndarray | None = None
     fresnel: np.ndarray | None = None
     thickness: np.ndarray | None = None
     refl_hits: SecondaryHits | None = None

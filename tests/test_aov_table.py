@@ -22,12 +22,12 @@ def _frame(n_lights=2, *, under=True, secondary_images=True, secondary=True, thi
     r = lambda *s: rng.random(s).astype(np.float32)  # noqa: E731
     a = AOVs(shadow=r(n_lights, H, W), ao=r(H, W), obj_alpha=r(H, W), obj_depth=r(H, W), obj_material=np.zeros((H, W),
              np.int32), objlight=r(n_lights, H, W), objlight_a=r(H, W),
-             refl=r(H, W, 4) if secondary_images else None, refr=r(H, W, 4) if secondary_images else None,
              fresnel=r(H, W), thickness=r(H, W) if thickness else None,
              shadow_under=r(n_lights, H, W) if under else None, ao_under=r(H, W) if under else None)
     gb = types.SimpleNamespace(receives=np.full((H, W), int(Receives.REFLECTION) if secondary else 0, np.int32),
                                thickness=r(H, W), position=r(H, W, 3), normal=r(H, W, 3))
-    return FrameResult(1.0, r(H, W, 3), a, r(H, W, 4), r(H, W, 4), {}, None), gb
+    refl, refr = (r(H, W, 4), r(H, W, 4)) if secondary_images else (None, None)
+    return FrameResult(1.0, r(H, W, 3), a, r(H, W, 4), r(H, W, 4), {}, None, refl, refr), gb
 
 
 def _channels(layer, n):

@@ -36,7 +36,8 @@ def test_synthetic_shot_beats_paste_by_6_db(name):
     assert r.row("composite").psnr_changed >= r.row("paste").psnr_changed + 6.0
     hits = res.aovs.refl_hits if name == "mirror" else res.aovs.refr_hits
     assert hits is not None and hits.alpha.max() > 0.99
-    assert res.aovs.refl is not None and res.aovs.fresnel is not None
+    assert res.refl is not None and res.aovs.fresnel is not None
+    assert not hasattr(res.aovs, "refl")  # the compositor returns its images; the renderer's AOVs stay as traced
 
 
 def test_cleargrasp_glass_refracts_the_teapot():

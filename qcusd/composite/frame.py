@@ -8,7 +8,7 @@
    (:func:`qcusd.composite.object_shading.object_color`);
 3. the object's new reflections and refractions in real mirrors and glass are mixed into the
    plate by the four Fresnel cases of Ch. 7.4 (:func:`qcusd.composite.reflection.apply_reflections`;
-   the shaded secondary hits are also stored in ``aovs.refl`` / ``aovs.refr`` for the EXR);
+   the shaded secondary hits are returned as ``CompositeResult.refl`` / ``refr`` for the EXR);
 4. the object is composited *over* the result (α = 1) with the Ch. 4 operator
    (:func:`qcusd.algebra.composite`, see :func:`over_plate`).
 
@@ -146,6 +146,6 @@ def composite_frame(
         refl = None if refl is None else _encode_point(refl)
         refr = None if refr is None else _encode_point(refr)
     obj = color_point(rgb, alpha).astype(np.float32, copy=False)
-    # the EXR's refl/refr layers (qcusd.pipeline.frame_layers writes them when set)
-    aovs.refl, aovs.refr = refl, refr
+    # the EXR's refl/refr layers (qcusd.output.frame_layers writes them when set): returned, the
+    # renderer's AOVs are left as they came
     return CompositeResult(comp, shadowed, obj, color_space, refl, refr)

@@ -96,7 +96,8 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
         a = result.aovs
         comp, shadow, ao, obj = result.comp[..., :3], a.shadow, a.ao, result.obj
         objlight, objlight_a = a.objlight, a.objlight_a
-        extra = _extra_tiles({"refl": a.refl, "refr": a.refr, "fresnel": a.fresnel, "thickness": a.thickness})
+        extra = _extra_tiles({"refl": result.refl, "refr": result.refr, "fresnel": a.fresnel,
+                              "thickness": a.thickness})
         source = "rendered in-process (qcusd.pipeline.ShotContext)"
     linear = shot.plate.color_space == "linear"
     decode = (lambda v: np.asarray(srgb_to_linear(np.asarray(v, np.float64)), np.float64)) if linear else None
@@ -213,8 +214,8 @@ def _secondary_receivers(shot, exr, result, shape):
     layers = {}
     if result is not None:
         a = result.aovs
-        layers = {"fresnel.F": a.fresnel, "refl.A": None if a.refl is None else a.refl[..., 3],
-                  "refr.A": None if a.refr is None else a.refr[..., 3]}
+        layers = {"fresnel.F": a.fresnel, "refl.A": None if result.refl is None else result.refl[..., 3],
+                  "refr.A": None if result.refr is None else result.refr[..., 3]}
     elif exr is not None:
         from qcusd.imageio import read_exr
 
