@@ -142,13 +142,16 @@ class Shot:
     animated: list[str] = field(default_factory=list)
     #: the time code the camera, proxies, lights, shadow models and materials were read at
     time: float = 1.0
+    #: the properties the first read found of the wrong type or outside their domain (it checks
+    #: every time sample once per shot; a read at another time reuses this instead)
+    checked: frozenset | None = field(default=None, repr=False)
 
     def read_at(self, time: float) -> "Shot":
         """The shot read at ``time`` with every problem collected (``qcusd check``); the shot
         itself when nothing is animated."""
         if not self.animated or float(time) == self.time or self.stage is None:
             return self
-        return _Reader(self.stage, self.path, time=float(time)).read()
+        return _Reader(self.stage, self.path, time=float(time), checked=self.checked).read()
 
     def at(self, time: float) -> "Shot":
         """The shot with its camera, proxies and lights (and everything else) read at ``time``;
@@ -445,7 +448,8 @@ def read_shot(path: str) -> Shot:
 
 
 class _Reader:
-    def __init__(self, stage: Usd.Stage, path: str, *, time: float | None = None):
+    def __init__(self, stage: Usd.Stage, path: str, *, time: float | None = None,
+                 checked: frozenset | None = None):
         self.stage = stage
         self.path = path
         self.problems = Problems()
@@ -454,7 +458,8 @@ class _Reader:
         self.tc = Usd.TimeCode(self.time)  # numeric: time samples count even without a range
         self.animated: list[str] = []
         self.width = self.height = 0
-        self.bad_attrs: set = set()  # properties authored with the wrong type
+        self.bad_attrs: set = set(checked or ())  # properties of the wrong type or outside their domain
+        self.checked = checked  # set: the shot's first read already checked every time sample
 
     # -- helpers --------------------------------------------------------------------------
 
@@ -566,8 +571,9 @@ class _Reader:
                                                    f"{MAX_PRIMS}: plate, camera, proxies, lights and CG objects)")
                 prims = prims[:0]
                 break
-        self._check_stage_metadata()
-        self._check_properties(prims)
+        if self.checked is None:  # time-independent (every sample): once per shot, not per frame
+            self._check_stage_metadata()
+            self._check_properties(prims)
         plate = self._read_plate(prims)
         camera = self._read_camera(plate)
         shadow_model_prims = [p for p in prims if qc.ShadowModel(p)]
@@ -586,7 +592,8 @@ class _Reader:
         if name == "shot":  # shots/<name>/shot.usda -> <name>
             name = os.path.basename(os.path.dirname(os.path.abspath(self.path))) or name
         return Shot(self.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
-                    settings, self.frames, self.problems, self.stage, mat_of_mesh, self.animated, self.time)
+                    settings, self.frames, self.problems, self.stage, mat_of_mesh, self.animated, self.time,
+                    frozenset(self.bad_attrs))
 
     # -- stage metadata -----------------------------------------------------------------------
 
