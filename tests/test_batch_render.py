@@ -310,13 +310,18 @@ def test_a_stopped_render_stops_its_workers(anim, tmp_path, sig, held):
         assert not (out / "shot.summary.json").exists()
         assert not [p.name for p in out.iterdir() if ".tmp" in p.name]  # the stopped workers' temporaries
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        for w in _descendants(proc.pid):
-            try:
-                os.kill(w, signal.SIGKILL)
-            except OSError:
-                pass
+        _kill_all(proc)
+
+
+def _kill_all(proc) -> None:
+    """A test's render and whatever worker processes it left, killed."""
+    if proc.poll() is None:
+        proc.kill()
+    for w in _descendants(proc.pid):
+        try:
+            os.kill(w, signal.SIGKILL)
+        except OSError:
+            pass
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the worker processes")
@@ -341,13 +346,7 @@ def test_ctrl_c_in_a_terminal_stops_the_render_quietly(anim, tmp_path):
             time.sleep(0.1)
         assert not [w for w in workers if _alive(w)], "worker processes outlived qcusd render"
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        for w in _descendants(proc.pid):
-            try:
-                os.kill(w, signal.SIGKILL)
-            except OSError:
-                pass
+        _kill_all(proc)
 
 
 @pytest.mark.parametrize("args, expect", [

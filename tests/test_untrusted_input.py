@@ -498,14 +498,21 @@ def _product_targets(out_dir, name):
     return [stem + ext for ext in (".exr", ".png", ".json")]
 
 
-@pytest.mark.parametrize("case", list(PRODUCT_NAMES))
-def test_product_name_outside_output_folder_is_refused(case, shot, tmp_path, capsys, outside):
+def _escape_case(case, shot, tmp_path, outside):
+    """An escaping product name with a unique token, authored; the paths it would reach are
+    watched (and removed afterwards) by ``outside``."""
     u = f"qcusd-test-{uuid.uuid4().hex[:12]}"
     name = PRODUCT_NAMES[case].format(u=u)
     set_product_name(shot, name)
     out_dir = tmp_path / "out"
     targets = outside(*_product_targets(out_dir, name))
     outside(*sorted({os.path.dirname(t) for t in targets if not os.path.exists(os.path.dirname(t))}, reverse=True))
+    return u, name, out_dir, targets
+
+
+@pytest.mark.parametrize("case", list(PRODUCT_NAMES))
+def test_product_name_outside_output_folder_is_refused(case, shot, tmp_path, capsys, outside):
+    u, name, out_dir, targets = _escape_case(case, shot, tmp_path, outside)
     dev_null = os.stat("/dev/null")
     before = tree(tmp_path)
 
@@ -528,12 +535,7 @@ def test_product_name_outside_output_folder_is_refused(case, shot, tmp_path, cap
 
 @pytest.mark.parametrize("case", ["parent-folder", "root-then-tmp", "absolute"])
 def test_product_name_escape_refused_by_the_console_tool(case, shot, tmp_path, outside):
-    u = f"qcusd-test-{uuid.uuid4().hex[:12]}"
-    name = PRODUCT_NAMES[case].format(u=u)
-    set_product_name(shot, name)
-    out_dir = tmp_path / "out"
-    targets = outside(*_product_targets(out_dir, name))
-    outside(*sorted({os.path.dirname(t) for t in targets if not os.path.exists(os.path.dirname(t))}, reverse=True))
+    u, name, out_dir, targets = _escape_case(case, shot, tmp_path, outside)
     before = tree(tmp_path)
     code, out, err = cli_subprocess(["check", shot], limit_memory=False)
     assert_check_problem(code, err, "productName", u)
