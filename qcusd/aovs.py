@@ -41,6 +41,7 @@ SHADOW_PASS = "renderer: shadow pass (renderer/shadow_pass.py)"
 AO_PASS = "renderer: ambient pass (renderer/ao_pass.py)"
 OBJECT_PASS = "renderer: object pass (qc_aov; renderer/object_pass.py)"
 SECONDARY_PASS = "renderer: reflection/refraction pass (renderer/secondary_pass.py)"
+BLEED_PASS = "renderer: bleed pass (renderer/bleed_pass.py)"
 COMPOSITOR = "compositor (qcusd/composite/)"
 
 
@@ -98,6 +99,11 @@ LAYERS: tuple[Layer, ...] = (
     Layer("objlight", (PER_LIGHT, "a"), (((PER_LIGHT,), "aovs.objlight"), (("a",), "aovs.objlight_a")),
           OBJECT_PASS, ALWAYS,
           "the object's own illumination: t_i per light and a of the hemispherical light (Ch. 8, 12)"),
+    Layer("bounce", ("R", "G", "B"), "result.bounce", COMPOSITOR + " (filtered) from the " + OBJECT_PASS, WHEN_PRESENT,
+          "light the CG object gathers from the real scene (the re-lit plate, linear E/π, filtered as "
+          "the shading uses it; beyond the book)"),
+    Layer("bleed", ("R", "G", "B"), "result.bleed", COMPOSITOR + " from the " + BLEED_PASS, WHEN_PRESENT,
+          "light the CG object adds to the real scene (colour bleeding ρ ⊙ G, linear; beyond the book)"),
     Layer("P", ("X", "Y", "Z"), "gbuffer.position", PROXY, ALWAYS,
           "world position of the proxy point", full_float=("X", "Y", "Z")),
     Layer("N", ("X", "Y", "Z"), "gbuffer.normal", PROXY, ALWAYS,
@@ -160,6 +166,8 @@ class Sample:
     miss: float  # the pixel value where the object is not traced
     dtype: str
     doc: str
+    #: a colour output: one sample per channel (``bounce.R`` …), a (…, k) pixel value
+    channels: tuple[str, ...] = ()
 
     @property
     def per_light(self) -> bool:
@@ -167,7 +175,11 @@ class Sample:
 
     def names(self, n_lights: int) -> list[str]:
         base = self.name.rpartition(".")[0]
-        return [f"{base}.L{i}" for i in range(n_lights)] if self.per_light else [self.name]
+        if self.per_light:
+            return [f"{base}.L{i}" for i in range(n_lights)]
+        if self.channels:
+            return [f"{base}.{c}" for c in self.channels]
+        return [self.name]
 
 
 #: qc_aov's outputs, in the order it returns them (QcAovIntegrator.aov_names).
@@ -182,6 +194,10 @@ SAMPLES: tuple[Sample, ...] = (
            "t_i = F(n_L·n_S)[θ0, θ1] × spot cone × visibility of light i (CG casters and proxy; Ch. 10.2)"),
     Sample("objlight.a", WEIGHTED, "objlight_a", "objlight_a", 0.0, "float32",
            "a = F(n_S·n_G)[ambient range] × sky visibility"),
+    Sample("bounce.RGB", WEIGHTED, "bounce", "bounce", 0.0, "float32",
+           "light gathered from the real scene: the mean, over the cosine-weighted hemisphere rays, of the "
+           "re-lit plate (linear) where a ray meets the proxy mesh, the unseen ground below the horizon, "
+           "0 for the sky and the object (E/π in plate units; beyond the book)", channels=("R", "G", "B")),
     Sample("qc.rays", SUM, None, None, 0.0, "float32", "rays traced for this sample"),
 )
 

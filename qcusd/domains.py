@@ -119,6 +119,7 @@ QC_DOMAINS: dict[str, str] = {
     "qc:tint": _COLOUR,
     "qc:illuminationRange": "finite",
     "qc:ambientRange": "finite",
+    "qc:bounceGain": "[0, 100]",
     "qc:render:shadowSamples": "[1, 65535]",
     "qc:render:aoSamples": "[1, 65535]",
     "qc:render:aoRadius": "≥ 0",

@@ -1263,6 +1263,11 @@ class _Reader:
             self.problems.add(prim.GetPath(), api.GetAmbientRangeAttr().GetName(),
                               f"({lo}, {hi}) (expected cos θ0 ≤ cos θ1)")
         spec.ambient_range = (float(lo), float(hi))
+        spec.illumination_form = str(self._value(api.GetIlluminationFormAttr(), qc.ILLUMINATION_FORM_SEGMENT))
+        if spec.illumination_form not in qc.ILLUMINATION_FORMS:
+            self.problems.add(prim.GetPath(), api.GetIlluminationFormAttr().GetName(),
+                              f"{spec.illumination_form!r} (expected one of {', '.join(qc.ILLUMINATION_FORMS)})")
+        spec.bounce_gain = float(self._value(api.GetBounceGainAttr(), 1.0))
         rel = api.GetShadowModelRel()
         targets = self._targets(rel, prim, expect="a QcShadowModel")
         for t in targets:
@@ -1289,6 +1294,7 @@ class _Reader:
                     seed=int(self._value(api.GetSeedAttr(), 0)),
                     spp=int(self._value(api.GetSppAttr(), 4)),
                     mirror_lights=bool(self._value(api.GetMirrorLightsAttr(), False)),
+                    bounce=bool(self._value(api.GetBounceAttr(), True)),
                 )
                 # the sample counts' domains (qcusd.domains) were checked with every other value
                 return RenderSettings(**values)

@@ -303,6 +303,10 @@ class MaterialSpec:
     tint: np.ndarray = field(default_factory=lambda: np.ones(3))
     illumination_range: tuple[float, float] = (-1.0, 1.0)
     ambient_range: tuple[float, float] = (-1.0, 1.0)
+    #: "segment" (t ∈ [0, 1], the book's F) or "ray" (t unbounded above cos θ1; Ch. 5's [0, ∞) form)
+    illumination_form: str = "segment"
+    #: scale of the gathered bounce light (qc:bounceGain; 0 = none)
+    bounce_gain: float = 1.0
 
 
 @dataclass
@@ -329,6 +333,8 @@ class RenderSettings:
     seed: int = 0
     spp: int = 4
     mirror_lights: bool = False
+    #: qc:render:bounce: light between the real scene and the object (bounce.RGB, bleed.RGB)
+    bounce: bool = True
 
 
 # --------------------------------------------------------------------------------------------
@@ -389,4 +395,33 @@ class AOVs:
     # visibility (H, W); None without one
     shadow_under: np.ndarray | None = None
     ao_under: np.ndarray | None = None
+    #: (H, W, 3) light gathered on the object from the real scene (E/π in the plate's linear
+    #: values, weight-averaged like objlight); None when the frame gathered none
+    bounce: np.ndarray | None = None
     stats: dict = field(default_factory=dict)  # timings and ray counts, for benchmarks
+
+
+@dataclass
+class ReceiverPasses:
+    """The renderer's receiver passes of a frame, before the object's: what the real scene's new
+    light depends on (the fields of :class:`AOVs` of the same names)."""
+
+    shadow: np.ndarray  # (n, H, W)
+    ao: np.ndarray  # (H, W)
+    shadow_under: np.ndarray | None = None
+    ao_under: np.ndarray | None = None
+
+
+@dataclass
+class RealRadiance:
+    """The real scene's light as the CG object's bounce rays gather it (beyond the book; Ch. 8.3).
+
+    ``image`` (H, W, 3) float32: the plate re-lit by the frame's new shadows and ambient
+    occlusion, linear (decoded), at plate resolution — what a ray that hits the proxy mesh sees
+    at the pixel its hit point projects to. ``ground`` (3,): the radiance of ground the camera
+    does not see (a bounce ray that goes below the horizon and leaves the proxy mesh): the mean of
+    ``image`` over the ground-facing proxy pixels.
+    """
+
+    image: np.ndarray
+    ground: np.ndarray

@@ -35,5 +35,12 @@ MODEL_DIFFUSE = "diffuse"
 MODEL_SHADOW_MODEL = "shadowModel"
 MODELS = (MODEL_DIFFUSE, MODEL_SHADOW_MODEL)
 
+#: QcBarycentricMaterialAPI ``qc:illuminationForm``: the book's segment t ∈ [0, 1] of F (Ch. 8.2),
+#: or its [0, ∞) ray beyond cos θ1 (Ch. 5 "non-Barycentric form"; a face turned more directly at
+#: the light than the sampled receiver comes out brighter than the sample)
+ILLUMINATION_FORM_SEGMENT = "segment"
+ILLUMINATION_FORM_RAY = "ray"
+ILLUMINATION_FORMS = (ILLUMINATION_FORM_SEGMENT, ILLUMINATION_FORM_RAY)
+
 #: the most samples per pixel of any pass (stratum permutations use 32-bit a·k)
 MAX_SAMPLES = 65535

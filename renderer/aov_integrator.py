@@ -12,6 +12,7 @@ from qcusd.backend import mitsuba
 from qcusd.exceptions import RendererParameterError
 
 from .control import illumination_control
+from .plate_pixel import plate_pixel
 from .lights import ShotLights
 from .stratify import grid_sample
 
@@ -103,6 +104,8 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         self.shape_material = None
         self.shape_c0 = None
         self.shape_c1 = None
+        self.shape_ray = None
+        self.bounce = None
         self.mirror_lights = None
 
     # ------------------------------------------------------------------ configuration
@@ -124,11 +127,17 @@ class QcAovIntegrator(mi.SamplingIntegrator):
             self.mirror_lights = (images, proj, mi.Int32(np.ascontiguousarray(pid, dtype=np.int32).ravel()))
 
     def set_frame(self, casters: "mi.Scene | None", shape_material: np.ndarray,
-                  shape_range: np.ndarray, ao_radius: float) -> None:
+                  shape_range: np.ndarray, ao_radius: float, shape_ray: np.ndarray | None = None,
+                  bounce=None) -> None:
         """Per-frame state: the casters scene (None = nothing casts shadows), per shape of the
         rendered scene (in ``scene.shapes()`` order) its material index and the control ranges
         (cos θ0, cos θ1) of the lights and, optionally, (cos θ0, cos θ1) of the hemispherical
-        light — ``shape_range`` is (S, 2) or (S, 4); the ambient range defaults to (−1, 1)."""
+        light — ``shape_range`` is (S, 2) or (S, 4); the ambient range defaults to (−1, 1).
+        ``shape_ray`` (S,) bool: the shape's material has the "ray" illumination form (F not
+        clipped above cos θ1; None = none has). ``bounce``: (image, ground, projection) — the
+        real scene's re-lit plate (H, W, 3, linear), the unseen ground's radiance (3,) and
+        :func:`.mirror_lights.camera_projection` — for the ``bounce.RGB`` gather; None = gather
+        nothing (bounce.RGB = 0)."""
         if not (ao_radius >= 0.0):
             raise RendererParameterError(f"qc_aov: 'ao_radius' must be >= 0, got {ao_radius!r}")
         shape_material = np.asarray(shape_material, dtype=np.int32).reshape(-1)
@@ -151,6 +160,24 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         self.shape_c1 = mi.Float(pad(shape_range[:, 1], 1.0))
         self.shape_a0 = mi.Float(pad(shape_range[:, 2], -1.0))
         self.shape_a1 = mi.Float(pad(shape_range[:, 3], 1.0))
+        self.shape_ray = None
+        if shape_ray is not None and np.any(shape_ray):
+            ray = np.asarray(shape_ray, dtype=bool).reshape(-1)
+            if len(ray) != len(shape_material):
+                raise RendererParameterError("qc_aov: 'shape_ray' needs one flag per shape")
+            self.shape_ray = mi.Bool(pad(ray, False))
+        self.bounce = None
+        if bounce is not None:
+            image, ground, proj = bounce
+            image = np.ascontiguousarray(image, dtype=np.float32)
+            _, _, _, _, _, _, width, height = proj
+            if image.shape != (height, width, 3):
+                raise RendererParameterError(f"qc_aov: 'bounce' image must be ({height}, {width}, 3), "
+                                             f"got {image.shape}")
+            ground = np.asarray(ground, dtype=np.float64).reshape(3)
+            if not (np.all(np.isfinite(image)) and np.all(np.isfinite(ground))):
+                raise RendererParameterError("qc_aov: 'bounce' radiance must be finite")
+            self.bounce = (mi.Float(image.ravel()), mi.Color3f(*[float(v) for v in ground]), proj)
 
     def aov_names(self):
         """The per-sample outputs of :meth:`sample`, in order (the AOV table, qcusd.aovs.SAMPLES)."""
@@ -194,7 +221,9 @@ class QcAovIntegrator(mi.SamplingIntegrator):
             c1 = dr.gather(mi.Float, self.shape_c1, shape, hit)
             a0 = dr.gather(mi.Float, self.shape_a0, shape, hit)
             a1 = dr.gather(mi.Float, self.shape_a1, shape, hit)
+            ray_form = None if self.shape_ray is None else dr.gather(mi.Bool, self.shape_ray, shape, hit)
         else:
+            ray_form = None
             material = dr.full(mi.Int32, -1, dr.width(hit))
             c0 = a0 = mi.Float(-1.0)
             c1 = a1 = mi.Float(1.0)
@@ -212,7 +241,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         t_out = []
         for light in self.lights.models:
             u = sampler.next_2d()
-            f = illumination_control(dr.dot(n_s, light.toward(p)), c0, c1) * light.cone_factor(p)
+            f = illumination_control(dr.dot(n_s, light.toward(p)), c0, c1, ray_form) * light.cone_factor(p)
             trace = hit & (f > 0)
             d, maxt = light.sample(p, u)
             shadow_ray = si.spawn_ray(d)
@@ -230,10 +259,10 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         # --------------------------- Reflected light sources (Ch. 14) ------------------------
         if self.mirror_lights is not None:
             images, proj, pid = self.mirror_lights
-            rows, fx, fy, cx, cy, persp, width, height = proj
+            width = proj[6]
             for index, image, mirror in images:
                 u = sampler.next_2d()
-                f = illumination_control(dr.dot(n_s, image.toward(p)), c0, c1) * image.cone_factor(p)
+                f = illumination_control(dr.dot(n_s, image.toward(p)), c0, c1, ray_form) * image.cone_factor(p)
                 d, maxt = image.sample(p, u)
                 nm = mi.Vector3f(*[float(v) for v in mirror.normal])
                 p0 = mi.Point3f(*[float(v) for v in mirror.point])
@@ -241,16 +270,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
                 s_cross = dr.dot(p0 - p, nm) / dr.select(dn < 0, dn, -1.0)
                 # where the ray to the image crosses the mirror plane, on the plate
                 x = p + d * s_cross
-                xc = [rows[r][0] * x.x + rows[r][1] * x.y + rows[r][2] * x.z + rows[r][3] for r in range(3)]
-                if persp:
-                    px = cx + fx * xc[0] / (-xc[2])
-                    py = cy - fy * xc[1] / (-xc[2])
-                else:
-                    px = cx + fx * xc[0]
-                    py = cy - fy * xc[1]
-                inside = (px >= 0) & (px < width) & (py >= 0) & (py < height)
-                ix = mi.Int32(dr.clip(px, 0, width - 1))
-                iy = mi.Int32(dr.clip(py, 0, height - 1))
+                inside, ix, iy = plate_pixel(proj, x)
                 on_mirror = inside & (dr.gather(mi.Int32, pid, iy * width + ix, inside) == mirror.proxy_id)
                 trace = hit & (f > 0) & (dn < 0) & (s_cross > 0) & (s_cross < maxt) & on_mirror
                 ray_m = si.spawn_ray(d)
@@ -274,6 +294,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         n_g_vec = mi.Vector3f(*[float(v) for v in n_g])
         f_a = illumination_control(dr.dot(n_s, n_g_vec), a0, a1)
         ambient = mi.Float(1.0)
+        bounce = dr.zeros(mi.Color3f, dr.width(hit))
         n_ao = self.ao_samples
         occluders = [s for s in (casters, proxy) if s is not None]
         if n_ao > 0 and occluders:
@@ -299,10 +320,15 @@ class QcAovIntegrator(mi.SamplingIntegrator):
                 return j + 1, sampler, acc, sky, rays
 
             zeros = dr.zeros(mi.Float, dr.width(hit))
-            _, sampler, acc, sky, rays = dr.while_loop(
-                (mi.UInt32(0), sampler, zeros, dr.zeros(mi.Float, dr.width(hit)), rays),
-                lambda j, *_: j < n_ao, body, labels=("j", "sampler", "acc", "sky", "rays"),
-                label="qc_aov ambient occlusion")
+            if self.bounce is None:
+                _, sampler, acc, sky, rays = dr.while_loop(
+                    (mi.UInt32(0), sampler, zeros, dr.zeros(mi.Float, dr.width(hit)), rays),
+                    lambda j, *_: j < n_ao, body, labels=("j", "sampler", "acc", "sky", "rays"),
+                    label="qc_aov ambient occlusion")
+            else:
+                sampler, acc, sky, rays, gathered = self._ambient_and_bounce(
+                    si, hit, frame, n_g_vec, maxt, casters, proxy, sampler, rays, n_ao)
+                bounce = dr.select(hit, gathered / float(n_ao), 0.0)
             ambient = dr.select(sky > 0, acc / dr.maximum(sky, 1.0), 1.0)
         a = dr.select(hit, f_a * ambient, 0.0)
 
@@ -311,7 +337,62 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         out = {"obj.A": weight, "obj.Z": depth, "obj.material": mi.Float(material), "objlight.a": a,
                "qc.rays": rays}
         out.update((f"objlight.L{i}", t) for i, t in enumerate(t_out))
+        out.update({"bounce.R": bounce.x, "bounce.G": bounce.y, "bounce.B": bounce.z})
         return mi.Spectrum(weight), hit, [out[name] for name in self.aov_names()]
+
+    # ------------------------------------------------------------------ bounce light
+
+    def _ambient_and_bounce(self, si, hit, frame, n_g_vec, maxt, casters, proxy, sampler, rays, n_ao):
+        """The hemisphere rays of ``objlight.a`` that also gather ``bounce.RGB`` (beyond the book).
+
+        Every cosine-weighted ray is traced (not only those into the sky): the CG casters within
+        the AO radius block it (no light from the object onto itself), else the proxy mesh,
+        unbounded, is intersected. A proxy hit within the AO radius blocks the sky as before; any
+        proxy hit gathers the re-lit plate at the pixel its point projects to (the proxy mesh is
+        the surface the camera sees, so that pixel shows it); a ray that leaves the proxy mesh
+        below the horizon (d·n_G < 0) gathers the unseen ground's radiance; the sky gathers
+        nothing here (it is ``a``'s). The mean over the rays is E/π of the gathered light, in the
+        plate's linear values (the cosine-weighted estimator).
+        """
+        image, ground, proj = self.bounce
+
+        def body(j, sampler, acc, sky, rays, gathered):
+            u = grid_sample(j, n_ao, sampler.next_2d())
+            d = frame.to_world(mi.warp.square_to_cosine_hemisphere(u))
+            up = dr.dot(d, n_g_vec) > 0
+            into_sky = hit & up
+            ray = si.spawn_ray(d)
+            ray.maxt = maxt
+            blocked = mi.Bool(False)
+            if casters is not None:
+                blocked = casters.ray_test(ray, hit)
+                rays += dr.select(hit, 1.0, 0.0)
+            ask = hit & ~blocked
+            on_proxy = mi.Bool(False)
+            t = mi.Float(dr.inf)
+            if proxy is not None:
+                far = si.spawn_ray(d)
+                pi = proxy.ray_intersect_preliminary(far, coherent=False, active=ask)
+                rays += dr.select(ask, 1.0, 0.0)
+                on_proxy = ask & pi.is_valid()
+                t = dr.select(on_proxy, pi.t, dr.inf)
+                blocked |= on_proxy & (t < maxt)
+            acc += dr.select(into_sky & ~blocked, 1.0, 0.0)
+            sky += dr.select(into_sky, 1.0, 0.0)
+            inside, ix, iy = plate_pixel(proj, si.p + d * dr.select(on_proxy, t, 0.0))
+            seen = on_proxy & inside
+            light = dr.gather(mi.Color3f, image, iy * proj[6] + ix, seen)
+            unseen_ground = ask & ~on_proxy & ~up
+            gathered += dr.select(seen, light, dr.select(unseen_ground, ground, 0.0))
+            return j + 1, sampler, acc, sky, rays, gathered
+
+        zeros = dr.zeros(mi.Float, dr.width(hit))
+        _, sampler, acc, sky, rays, gathered = dr.while_loop(
+            (mi.UInt32(0), sampler, zeros, dr.zeros(mi.Float, dr.width(hit)), rays,
+             dr.zeros(mi.Color3f, dr.width(hit))),
+            lambda j, *_: j < n_ao, body, labels=("j", "sampler", "acc", "sky", "rays", "gathered"),
+            label="qc_aov ambient occlusion and bounce")
+        return sampler, acc, sky, rays, gathered
 
 
 mi.register_integrator("qc_aov", lambda props: QcAovIntegrator(props))

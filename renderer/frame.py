@@ -17,23 +17,27 @@ sphere; ``cull=False`` traces every receiving pixel and gives bit-identical resu
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from qcusd.aovs import SAMPLES
 from qcusd.backend import mitsuba
-from qcusd.values import AOVs, Camera, CGMesh, GBuffer, LightSpec, ProxyMesh, RenderSettings
+from qcusd.values import AOVs, Camera, CGMesh, GBuffer, LightSpec, ProxyMesh, RealRadiance, ReceiverPasses, RenderSettings
 
 from . import aov_integrator  # noqa: F401  (registers qc_aov)
 from .ao_pass import trace_ao
+from .bleed_pass import trace_bleed
 from .camera_rays import view_depth_plane
 from .candidates import Candidates
 from .gbuffer_arrays import GBufferArrays
 from .lights import shot_lights
+from .mirror_lights import camera_projection
 from .object_pass import trace_object
 from .rng import (
     PASS_AO,
     PASS_AO_UNDER,
+    PASS_BLEED,
     PASS_OBJECT,
     PASS_REFLECT,
     PASS_REFRACT,
@@ -50,6 +54,9 @@ mi = mitsuba()
 from qcusd.vocabulary import MAX_SAMPLES  # noqa: E402  (stratum permutations use 32-bit a·k)
 from qcusd.exceptions import RendererParameterError
 
+#: the most rays per receiver pixel of the bleed pass (its light is smooth; the ambient pass has the
+#: shot's qc:render:aoSamples)
+BLEED_SAMPLES = 32
 #: the object pass's per-pixel outputs, stored in AOVs (the AOV table's qc_aov samples with a pixel value)
 OBJECT_AOVS = tuple(s for s in SAMPLES if s.key is not None)
 
@@ -80,6 +87,20 @@ def _ranges_per_shape(shape_material: np.ndarray, ranges) -> np.ndarray:
         if m >= 0:
             out[s] = table[m]
     return out
+
+
+@dataclass
+class FramePasses:
+    """A frame between :meth:`FrameRenderer.begin` and :meth:`FrameRenderer.finish`."""
+
+    geo: FrameGeometry
+    shape_range: np.ndarray
+    shape_ray: np.ndarray | None
+    ao_radius: float
+    frame_seed: int
+    stats: dict
+    started: float
+    receivers: ReceiverPasses
 
 
 class FrameRenderer:
@@ -118,7 +139,7 @@ class FrameRenderer:
         mirror_cfg = None
         if getattr(settings, "mirror_lights", False):
             from .lights import LightModel
-            from .mirror_lights import camera_projection, find_mirrors, mirror_image_spec
+            from .mirror_lights import find_mirrors, mirror_image_spec
 
             self.mirrors = find_mirrors(gbuffer)
             images = []
@@ -132,6 +153,7 @@ class FrameRenderer:
         self.integrator.configure(lights=self.lights, proxy_scene=self.proxy.scene,
                                   depth_plane=view_depth_plane(camera), mirror_lights=mirror_cfg)
         self.secondary = SecondaryPass(camera, gbuffer, self.gbuffer)
+        self.projection = camera_projection(camera)
         self.setup_seconds = time.perf_counter() - t0
 
     @property
@@ -141,7 +163,17 @@ class FrameRenderer:
     # ------------------------------------------------------------------ one frame
 
     def render(self, meshes: list[CGMesh], illumination_ranges: list[tuple[float, float]],
-               frame_seed: int = 0, *, ambient_ranges: list[tuple[float, float]] | None = None) -> AOVs:
+               frame_seed: int = 0, *, ambient_ranges: list[tuple[float, float]] | None = None,
+               ray_forms: list[bool] | None = None) -> AOVs:
+        """One frame's AOVs, without bounce light (:meth:`begin` then :meth:`finish`)."""
+        return self.finish(self.begin(meshes, illumination_ranges, frame_seed, ambient_ranges=ambient_ranges,
+                                      ray_forms=ray_forms))
+
+    def begin(self, meshes: list[CGMesh], illumination_ranges: list[tuple[float, float]],
+              frame_seed: int = 0, *, ambient_ranges: list[tuple[float, float]] | None = None,
+              ray_forms: list[bool] | None = None) -> "FramePasses":
+        """The frame's receiver passes (shadow, ao and their under layers): what the real scene's
+        new light depends on. ``ray_forms[m]``: material m has the "ray" illumination form."""
         h, w = self.shape
         n = self.lights.count
         stats: dict = {"width": w, "height": h, "lights": n, "cull": self.cull}
@@ -153,6 +185,11 @@ class FrameRenderer:
             ambient_ranges = [(-1.0, 1.0)] * len(illumination_ranges)
         shape_range = np.concatenate([_ranges_per_shape(geo.shape_material, illumination_ranges),
                                       _ranges_per_shape(geo.shape_material, ambient_ranges)], axis=1)
+        shape_ray = None
+        if ray_forms is not None and any(ray_forms):
+            forms = np.asarray(list(ray_forms) + [False], dtype=bool)  # material −1 → the trailing False
+            m = np.asarray(geo.shape_material, dtype=np.int64)
+            shape_ray = forms[np.where((m >= 0) & (m < len(forms) - 1), m, len(forms) - 1)]
         s = self.settings
         casters = geo.bounds_casters
         if s.ao_radius > 0:
@@ -170,21 +207,62 @@ class FrameRenderer:
                                         PASS_SHADOW_UNDER, "shadow_under").reshape(n, h, w)
             ao_under = self._ao(geo, ao_radius, frame_seed, stats, self.under, self.under_candidates,
                                 PASS_AO_UNDER, "ao_under").reshape(h, w)
-        obj = self._object(geo, shape_range, ao_radius, frame_seed, stats)
-        refl = self._secondary("reflection", PASS_REFLECT, geo, shape_range, ao_radius, frame_seed, stats)
-        refr = self._secondary("refraction", PASS_REFRACT, geo, shape_range, ao_radius, frame_seed, stats)
+        return FramePasses(geo, shape_range, shape_ray, ao_radius, frame_seed, stats, t_frame,
+                           ReceiverPasses(shadow.reshape(n, h, w), ao.reshape(h, w), shadow_under, ao_under))
 
-        total = time.perf_counter() - t_frame
+    def finish(self, frame: "FramePasses", bounce: RealRadiance | None = None) -> AOVs:
+        """The object's passes (its primary pass, reflection, refraction) after :meth:`begin`;
+        ``bounce``: the real scene's light for the object's bounce rays (None = no bounce.RGB)."""
+        h, w = self.shape
+        n = self.lights.count
+        stats = frame.stats
+        bounce_cfg = None
+        if bounce is not None:
+            bounce_cfg = (bounce.image, bounce.ground, self.projection)
+        args = (frame.geo, frame.shape_range, frame.ao_radius, frame.frame_seed, stats)
+        obj = self._object(*args, shape_ray=frame.shape_ray, bounce=bounce_cfg)
+        refl = self._secondary("reflection", PASS_REFLECT, *args, shape_ray=frame.shape_ray)
+        refr = self._secondary("refraction", PASS_REFRACT, *args, shape_ray=frame.shape_ray)
+
+        total = time.perf_counter() - frame.started
         stats["total_seconds"] = total
         stats["rays"] = (stats["shadow_rays"] + stats["ao_rays"] + stats["object_rays"]
                          + stats["reflection_rays"] + stats["refraction_rays"]
                          + stats.get("shadow_under_rays", 0) + stats.get("ao_under_rays", 0))
         stats["rays_per_s"] = stats["rays"] / total if total > 0 else 0.0
-        return AOVs(shadow=shadow.reshape(n, h, w), ao=ao.reshape(h, w),
-                    **{a.field: obj[a.key].reshape((n, h, w) if a.per_light else (h, w)) for a in OBJECT_AOVS},
+        fields = {a.field: obj[a.key].reshape((n, h, w) if a.per_light else (h, w, len(a.channels)) if a.channels
+                                              else (h, w)) for a in OBJECT_AOVS}
+        if bounce is None:
+            fields["bounce"] = None
+        rec = frame.receivers
+        return AOVs(shadow=rec.shadow, ao=rec.ao, **fields,
                     refl_hits=refl, refr_hits=refr,
                     fresnel=self.secondary.fresnel, thickness=self.secondary.thickness,
-                    shadow_under=shadow_under, ao_under=ao_under, stats=stats)
+                    shadow_under=rec.shadow_under, ao_under=rec.ao_under, stats=stats)
+
+    def bleed(self, frame: "FramePasses", colour: np.ndarray, depth: np.ndarray, hidden) -> np.ndarray | None:
+        """Pass 6 (:mod:`.bleed_pass`, beyond the book): the light (H, W, 3) the object sends to
+        the ambient receivers near it, from its straight linear ``colour`` (H, W, 3) and view
+        ``depth`` (H, W) as the compositor shaded them, ``hidden`` (3,) for the points the camera
+        does not see. None when nothing can receive it (no casters, no ambient samples)."""
+        t0 = time.perf_counter()
+        s = self.settings
+        geo, radius, stats = frame.geo, frame.ao_radius, frame.stats
+        out = None
+        sel = np.zeros(0, np.int64)
+        n_rays = min(s.ao_samples, BLEED_SAMPLES)
+        if n_rays > 0 and geo.scene_casters is not None and radius > 0:
+            h, w = self.shape
+            out = np.zeros((h * w, 3), np.float32)
+            sel = self.candidates.ao_pixels(geo.bounds_casters, radius)
+            if len(sel):
+                out[sel] = trace_bleed(geo.scene_casters, n_rays, radius,
+                                       stream_key(s.seed, frame.frame_seed, PASS_BLEED), self.gbuffer.dr(), sel,
+                                       colour, depth, hidden, self.projection, view_depth_plane(self.camera))
+            out = out.reshape(h, w, 3)
+        stats["bleed_pixels"] = int(len(sel))
+        self._stat(stats, "bleed", time.perf_counter() - t0, n_rays * len(sel))
+        return out
 
     # ------------------------------------------------------------------ the passes
 
@@ -225,15 +303,17 @@ class FrameRenderer:
         return ao
 
     def _object(self, geo: FrameGeometry, shape_range: np.ndarray, ao_radius: float,
-                frame_seed: int, stats: dict) -> dict:
+                frame_seed: int, stats: dict, *, shape_ray=None, bounce=None) -> dict:
         t0 = time.perf_counter()
         n, size = self.lights.count, self.gbuffer.height * self.gbuffer.width
-        out = {a.key: np.full((n, size) if a.per_light else size, a.miss, a.dtype) for a in OBJECT_AOVS}
+        out = {a.key: np.full((n, size) if a.per_light else (size, len(a.channels)) if a.channels else size,
+                              a.miss, a.dtype) for a in OBJECT_AOVS}
         rays, pixels = 0, np.zeros(0, np.int64)
         if geo.scene_all is not None:
             pixels = self.candidates.object_pixels(geo.bounds_all)
             if len(pixels):
-                self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius)
+                self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius,
+                                          shape_ray, bounce)
                 s = self.settings
                 res, rays = trace_object(self.integrator, geo.scene_all, self.camera, s.spp,
                                          stream_key(s.seed, frame_seed, PASS_OBJECT), self.gbuffer.dr(),
@@ -249,12 +329,12 @@ class FrameRenderer:
         return out
 
     def _secondary(self, kind: str, pass_id: int, geo: FrameGeometry, shape_range: np.ndarray,
-                   ao_radius: float, frame_seed: int, stats: dict):
+                   ao_radius: float, frame_seed: int, stats: dict, *, shape_ray=None):
         t0 = time.perf_counter()
         s = self.settings
         hits, st = None, {"pixels": 0, "rays": 0}
         if geo.scene_all is not None:
-            self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius)
+            self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius, shape_ray)
             hits, st = self.secondary.trace(kind, self.integrator, geo.scene_all, self.proxy.scene, geo.bounds_all,
                                             s.spp, stream_key(s.seed, frame_seed, pass_id), self.lights.count)
         stats[f"{kind}_pixels"] = st["pixels"]

@@ -96,5 +96,5 @@ def reduce_samples(cols: dict[str, np.ndarray], centre: np.ndarray, spp: int, n_
         if s.key is None:
             continue
         values = [reduce(s, cols[name]) for name in s.names(n_lights)]
-        out[s.key] = values if s.per_light else values[0]
+        out[s.key] = values if s.per_light else np.stack(values, axis=-1) if s.channels else values[0]
     return out

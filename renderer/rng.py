@@ -20,6 +20,7 @@ PASS_REFLECT = 4
 PASS_REFRACT = 5
 PASS_SHADOW_UNDER = 6  # the G-buffer's under layer (anti-aliased mask edges)
 PASS_AO_UNDER = 7
+PASS_BLEED = 8  # the object's light onto the ambient receivers (renderer/bleed_pass.py)
 
 _MASK64 = (1 << 64) - 1
 

@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from qcusd import aovs as table
 from qcusd.algebra.optics import fresnel_fe, reflect, refract
 from qcusd.backend import mitsuba
 from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
@@ -291,9 +292,10 @@ class SecondaryPass:
         _, _, aovs = integrator.sample(scene, LaneSampler(rng), ray, None, dr.full(mi.Bool, True, n))
         dr.eval(*aovs)
         cols = [np.asarray(a, dtype=np.float32) for a in aovs]
-        rays += int(cols[-1].sum(dtype=np.float64))
+        named = sample_columns(integrator, cols)
+        rays += int(named[table.RAYS].sum(dtype=np.float64))
         # the proxy point each lane met instead of the object: the new shadows there
-        bg_hit = np.isfinite(t_proxy) & (cols[0] <= 0)
+        bg_hit = np.isfinite(t_proxy) & (named[table.WEIGHT] <= 0)
         vis, r = SecondaryPass._shadow_vis(integrator, scene, pix, k, o, d, t_proxy, bg_hit, key)
         rays += r
         return cols, rays, bg_hit, vis

@@ -27,7 +27,8 @@ def _frame(n_lights=2, *, under=True, secondary_images=True, secondary=True, thi
     gb = types.SimpleNamespace(receives=np.full((H, W), int(Receives.REFLECTION) if secondary else 0, np.int32),
                                thickness=r(H, W), position=r(H, W, 3), normal=r(H, W, 3))
     refl, refr = (r(H, W, 4), r(H, W, 4)) if secondary_images else (None, None)
-    return FrameResult(1.0, r(H, W, 3), a, r(H, W, 4), r(H, W, 4), {}, None, refl, refr), gb
+    return FrameResult(1.0, r(H, W, 3), a, r(H, W, 4), r(H, W, 4), {}, None, refl, refr,
+                       r(H, W, 3) if under else None, r(H, W, 3) if under else None), gb
 
 
 def _channels(layer, n):
@@ -53,7 +54,8 @@ def test_when_columns(n):
     always = {c for layer in aovs.LAYERS if layer.when == aovs.ALWAYS for c in layer.channel_names(n)}
     assert names == always
     result, gb = _frame(n)
-    assert _channels("shadowUnder", n) | _channels("aoUnder", n) | {"fresnel.F", "refl.A", "refr.R"} <= set(
+    assert _channels("shadowUnder", n) | _channels("aoUnder", n) | {"fresnel.F", "refl.A", "refr.R", "bounce.G",
+                                                                                "bleed.B"} <= set(
         frame_layers(result, gb))
     # a shot with mirrors or glass carries fresnel.F on every frame, even one without a receiver in view
     result, gb = _frame(n, secondary=False)
@@ -90,7 +92,8 @@ def test_integrator_aov_names_agree_with_the_table():
     from qcusd import renderer  # noqa: F401  (registers qc_aov)
 
     integ = mi.load_dict({"type": "qc_aov"})
-    assert integ.aov_names() == aovs.sample_names(0) == ["obj.A", "obj.Z", "obj.material", "objlight.a", "qc.rays"]
+    assert integ.aov_names() == aovs.sample_names(0) == ["obj.A", "obj.Z", "obj.material", "objlight.a",
+                                                                  "bounce.R", "bounce.G", "bounce.B", "qc.rays"]
     assert aovs.sample_names(2)[3:5] == ["objlight.L0", "objlight.L1"]
     # the samples that end in an EXR channel are named like it
     written = {c for layer in aovs.LAYERS for c in layer.channel_names(2)}
@@ -108,7 +111,8 @@ def test_reduce_samples_reads_by_name():
     w = np.float32([[1, 0], [0, 0], [0.5, 1]])
     cols = {"obj.A": w, "obj.Z": np.float32([[2, 1], [3, 3], [5, 4]]), "obj.material": np.float32([[1, 2], [0, 0],
             [3, 4]]), "objlight.L0": np.float32([[1, 1], [0, 0], [1, 0]]), "objlight.a": np.ones((3, 2), np.float32),
-            "qc.rays": np.ones((3, 2), np.float32)}
+            "bounce.R": np.float32([[2, 9], [0, 0], [1, 3]]), "bounce.G": np.zeros((3, 2), np.float32),
+            "bounce.B": np.ones((3, 2), np.float32), "qc.rays": np.ones((3, 2), np.float32)}
     centre = np.float32([[0.1, 0.2], [0, 0], [0.3, 0.2]])
     res = reduce_samples(dict(reversed(cols.items())), centre, 2, 1)  # the order does not matter
     assert list(res) == [s.key for s in aovs.SAMPLES if s.key is not None]
@@ -116,12 +120,14 @@ def test_reduce_samples_reads_by_name():
     np.testing.assert_array_equal(res["depth"], [2, np.inf, 4])
     np.testing.assert_array_equal(res["material"], [1, -1, 4])
     np.testing.assert_allclose(res["objlight"][0], [1, 0, 1 / 3], rtol=1e-6)
+    # a colour sample: one (P, 3) value, each channel weight-averaged
+    np.testing.assert_allclose(res["bounce"], [[2, 0, 1], [0, 0, 0], [(0.5 + 3) / 1.5, 0, 1]], rtol=1e-6)
 
 
 def test_known_layers_derive_from_the_table():
     assert KNOWN_LAYERS == aovs.LAYER_NAMES
     assert KNOWN_LAYERS == ("shadow", "ao", "shadowUnder", "aoUnder", "refl", "refr", "fresnel", "thickness", "obj",
-                            "objlight", "P", "N", "comp")
+                            "objlight", "bounce", "bleed", "P", "N", "comp")
     check_product_layers(tuple(f"{name}" for name in KNOWN_LAYERS) + ("fresnel.F", "shadow.L3"))
     with pytest.raises(QcusdError, match="'beauty'"):
         check_product_layers(("comp", "beauty"))

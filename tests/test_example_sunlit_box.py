@@ -48,13 +48,14 @@ def test_beats_paste_by_6db_in_the_changed_region(rendered):
 
 
 def test_where_the_aovs_change_nothing_the_plate_is_untouched(rendered):
-    """No new shadow (shadow.L0 = 1), no ambient loss (ao.A = 1) and no object (obj.A = 0): the
-    composite is the plate (in linear light it round-trips through float32 decode/encode, so
+    """No new shadow (shadow.L0 = 1), no ambient loss (ao.A = 1), no light from the object
+    (bleed = 0) and no object (obj.A = 0): the composite is the plate (in linear light it round-trips through float32 decode/encode, so
     equal after 8-bit encoding)."""
     comp = read_image(str(rendered / "sunlit_box.0001.png"), channels=3)
     plate = read_image(os.path.join(SHOT, "plate.png"), channels=3)
     ch, _ = read_exr(str(rendered / "sunlit_box.0001.exr"))
     untouched = (ch["shadow.L0"] == 1) & (ch["ao.A"] == 1) & (ch["obj.A"] == 0)
+    untouched &= (ch["bleed.R"] == 0) & (ch["bleed.G"] == 0) & (ch["bleed.B"] == 0)
     assert untouched.mean() > 0.5
     assert np.array_equal(np.rint(comp[untouched] * 255), np.rint(plate[untouched] * 255))
 

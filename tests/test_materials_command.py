@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from pxr import Usd
+from pxr import Usd, UsdGeom
 from shotkit import make_shot
 
 import qcusd  # noqa: F401
@@ -28,6 +28,11 @@ def _shot_with_regions(folder):
     plate[20:28, 4:12] = np.array([100, 90, 90]) / 255
     plate[36:44, 4:12] = np.array([50, 30, 20]) / 255
     write_png(os.path.join(folder, "plate.png"), plate)
+    stage = Usd.Stage.Open(shot)  # the ground proxy under the whole plate (the lit sample lies on it)
+    ground = UsdGeom.Plane(stage.GetPrimAtPath("/Shot/Proxies/Ground"))
+    ground.CreateWidthAttr(200.0)
+    ground.CreateLengthAttr(200.0)
+    stage.Save()
     return shot
 
 
@@ -58,6 +63,13 @@ def test_material_from_regions_with_multiplication_and_swatch(tmp_path, capsys):
     assert new is None or np.allclose(new.c11, c["c11"], atol=1e-6)
     img = read_image(sw, channels=3)
     assert img.shape == (128, 128, 3)
+    # the lit sample lies on the ground plane (normal +Z): its cosine to the sun is the sun's z, and
+    # the material continues F above it (the "ray" form, Ch. 5)
+    sun = next(l for l in s.indexed_lights if l.index == 0)
+    cos = float(sun.direction[2] / np.linalg.norm(sun.direction))
+    assert r["lit_cosine"] == pytest.approx(cos, abs=1e-5)
+    assert tuple(api.GetIlluminationRangeAttr().Get()) == pytest.approx((0.0, cos), abs=1e-6)
+    assert api.GetIlluminationFormAttr().Get() == "ray"
 
 
 def test_hue_saturation_and_mix(tmp_path, capsys):

@@ -247,6 +247,7 @@ def test_three_lights_beats_paste_by_6_db(tmp_path, capsys):
     ch, _ = read_exr(str(tmp_path / "three_lights.0001.exr"))
     v = [ch[f"shadow.L{i}"] for i in range(3)]
     quiet = (ch["ao.A"] == 1) & (ch["obj.A"] == 0)
+    quiet &= np.all([ch[f"bleed.{c}"] == 0 for c in "RGB"], axis=0) if "bleed.R" in ch else True
     hits = 0
     for i in range(3):
         o = read_image(os.path.join(folder, f"L{i}_shadow_mask.png"))[..., 0]
@@ -266,7 +267,13 @@ def test_mls_boxes_new_shadows_only_darken_the_table(tmp_path):
     plate = read_image(os.path.join(folder, "plate.png"), channels=3)
     ch, _ = read_exr(str(tmp_path / "mls_boxes.0001.exr"))
     table = (ch["obj.A"] == 0) & (read_image(os.path.join(folder, "floor_mask.png"))[..., 0] > 0.5)
-    assert not np.any(comp[table] > plate[table] + 1.5 / 255)  # the 2-light model is monotone here
+    # the 2-light model is monotone here: the table only darkens, but for the ball's own light (bleed)
+    from qcusd.composite import linear_to_srgb, srgb_to_linear
+
+    bleed = np.stack([ch[f"bleed.{c}"] for c in "RGB"], -1)
+    lit_by_ball = linear_to_srgb(srgb_to_linear(plate) + bleed)
+    assert not np.any(comp[table] > lit_by_ball[table] + 1.5 / 255)
+    assert not np.any(comp[table & np.all(bleed == 0, axis=-1)] > plate[table & np.all(bleed == 0, axis=-1)] + 1.5 / 255)
     for k in ("shadow.L0", "shadow.L1"):
         new = table & (ch[k] < 0.05) & (ch["shadow.L0" if k.endswith("1") else "shadow.L1"] > 0.95)
         assert np.count_nonzero(new) > 50

@@ -77,6 +77,8 @@ EXPECTED = {
         "qc:tint": ("color3f", Gf.Vec3f(1, 1, 1), None),
         "qc:illuminationRange": ("float2", Gf.Vec2f(-1, 1), None),
         "qc:ambientRange": ("float2", Gf.Vec2f(-1, 1), None),
+        "qc:illuminationForm": ("token", "segment", ["segment", "ray"]),
+        "qc:bounceGain": ("float", 1.0, None),
     },
     "QcInsertAPI": {
         "qc:castsShadows": ("bool", True, None),
@@ -90,6 +92,7 @@ EXPECTED = {
         "qc:render:seed": ("int", 0, None),
         "qc:render:spp": ("int", 4, None),
         "qc:render:mirrorLights": ("bool", False, None),
+        "qc:render:bounce": ("bool", True, None),
     },
 }
 CONCRETE = {"QcPlate": "Typed", "QcMock3D": "Imageable", "QcShadowModel": "Typed"}
@@ -118,10 +121,11 @@ EXPECTED_METHODS = {
                       "GetAmbientColorAttr", "GetAmbientPixelAttr", "GetRegionAttr"],
     "QcBarycentricMaterialAPI": ["GetModelAttr", "GetC00Attr", "GetC01Attr", "GetC10Attr",
                                  "GetC11Attr", "GetShadowModelRel", "GetTintAttr",
-                                 "GetIlluminationRangeAttr", "GetAmbientRangeAttr"],
+                                 "GetIlluminationRangeAttr", "GetAmbientRangeAttr",
+                                 "GetIlluminationFormAttr", "GetBounceGainAttr"],
     "QcInsertAPI": ["GetCastsShadowsAttr", "GetReflectedAttr", "GetRefractedAttr"],
     "QcRenderSettingsAPI": ["GetShadowSamplesAttr", "GetAoSamplesAttr", "GetAoRadiusAttr",
-                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr"],
+                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr"],
 }
 ALL_TYPES = list(EXPECTED)
 

@@ -5,7 +5,10 @@
 1. the plate is re-lit by the new shadows and ambient occlusion
    (:func:`qcusd.composite.shadows.shadow_plate`);
 2. the CG object is shaded by its Barycentric material
-   (:func:`qcusd.composite.object_shading.object_color`);
+   (:func:`qcusd.composite.object_shading.object_color`), plus the light it gathers from the
+   real scene (:func:`qcusd.composite.bounce.bounce_color`, beyond the book); the light the object
+   sends to the real scene (``bleed``, :func:`qcusd.composite.bleed.bleed_light`, beyond the book)
+   is added to the re-lit plate first;
 3. the object's new reflections and refractions in real mirrors and glass are mixed into the
    plate by the four Fresnel cases of Ch. 7.4 (:func:`qcusd.composite.reflection.apply_reflections`;
    the shaded secondary hits are returned as ``CompositeResult.refl`` / ``refr`` for the EXR);
@@ -33,8 +36,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qcusd.algebra import canonical, color_point, composite
-from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, ShadowModelSpec
+from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, ReceiverPasses, ShadowModelSpec
 
+from .bleed import bleed_light
+from .bounce import bounce_color, filter_bounce
 from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 from .object_shading import object_color
@@ -42,7 +47,7 @@ from .reflection import apply_reflections
 from .shadows import shadow_plate
 
 __all__ = [
-    "COLOR_SPACES", "CompositeResult", "composite_frame", "over_plate", "decode_shadow_model", "decode_material",
+    "COLOR_SPACES", "CompositeResult", "composite_frame", "relit_plate_linear", "object_linear", "over_plate", "decode_shadow_model", "decode_material",
 ]
 
 from ..vocabulary import COLOR_SPACES  # noqa: E402  (the values of qc:colorSpace)
@@ -63,6 +68,8 @@ class CompositeResult:
     color_space: str = "encoded"
     refl: NDArray[np.float32] | None = None  # (H, W, 4) the object in real mirrors (premultiplied)
     refr: NDArray[np.float32] | None = None  # (H, W, 4) the object through real glass
+    bleed: NDArray[np.float32] | None = None  # (H, W, 3) linear light the object added to the real scene
+    bounce: NDArray[np.float32] | None = None  # (H, W, 3) the object's gathered light, filtered, linear
 
 
 def decode_shadow_model(spec: ShadowModelSpec) -> ShadowModelSpec:
@@ -105,6 +112,74 @@ def _encode_point(c: NDArray[np.float32]) -> NDArray[np.float32]:
     return color_point(linear_to_srgb(straight), alpha).astype(np.float32, copy=False)
 
 
+def _add_linear(rgb: NDArray[np.float32], added: NDArray[np.float32], linear: bool) -> NDArray[np.float32]:
+    """``rgb`` (working space) plus linear light ``added``, only where something is added (light adds
+    in linear light: an encoded colour is decoded, added to and re-encoded)."""
+    lit = np.any(added != 0, axis=-1)
+    if linear:
+        return np.where(lit[..., None], rgb + added, rgb).astype(np.float32)
+    return np.where(lit[..., None], linear_to_srgb(srgb_to_linear(rgb) + added), rgb).astype(np.float32)
+
+
+def _object_rgb(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
+                color_space: str) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32] | None]:
+    """The object's straight colour in the working space (materials and models already decoded for
+    "linear"), its coverage and the filtered gathered light (None without): the Barycentric
+    shading plus the light it gathers from the real scene (beyond the book,
+    :mod:`qcusd.composite.bounce`)."""
+    rgb, alpha = object_color(aovs, materials, shadow_models)
+    filtered = None
+    if aovs.bounce is not None:
+        filtered = filter_bounce(aovs.bounce, aovs.obj_alpha, aovs.obj_depth, aovs.obj_material)
+        added = bounce_color(dataclasses.replace(aovs, bounce=filtered), materials, shadow_models,
+                             decode=color_space != "linear")
+        rgb = _add_linear(rgb, added, color_space == "linear")
+    return rgb, alpha, filtered
+
+
+def object_linear(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
+                  *, color_space: str = "encoded") -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """The object's straight colour in linear light (H, W, 3) and its coverage (H, W), as
+    :func:`composite_frame` shades it: what the bleed pass gathers (renderer/bleed_pass.py)."""
+    if color_space not in COLOR_SPACES:
+        raise CompositeInputError(f"color_space must be one of {COLOR_SPACES}; got {color_space!r}")
+    if color_space == "linear":
+        shadow_models = [decode_shadow_model(s) for s in shadow_models]
+        materials = [decode_material(m) for m in materials]
+        return _object_rgb(aovs, materials, shadow_models, color_space)[:2]
+    rgb, alpha, _ = _object_rgb(aovs, materials, shadow_models, color_space)
+    return srgb_to_linear(rgb).astype(np.float32), alpha
+
+
+def _checked_plate(plate: ArrayLike, color_space: str) -> NDArray[np.float32]:
+    if color_space not in COLOR_SPACES:
+        raise CompositeInputError(f"color_space must be one of {COLOR_SPACES}; got {color_space!r}")
+    plate = np.asarray(plate, dtype=np.float32)
+    if plate.ndim != 3 or plate.shape[-1] != 3:
+        raise CompositeInputError(f"plate must have shape (H, W, 3); got {plate.shape}")
+    return plate
+
+
+def relit_plate_linear(
+    plate: ArrayLike,
+    gbuffer: GBuffer,
+    receivers: AOVs | ReceiverPasses,
+    lights: Sequence[LightSpec],
+    shadow_models: Sequence[ShadowModelSpec],
+    proxies: Sequence[ProxySpec],
+    *,
+    color_space: str = "encoded",
+) -> NDArray[np.float32]:
+    """The plate re-lit by the frame's new shadows and ambient occlusion (step 1 of
+    :func:`composite_frame`, the same algebra in the same space), in linear light (H, W, 3):
+    what the object's bounce rays see (:func:`qcusd.composite.bounce.real_radiance`)."""
+    plate = _checked_plate(plate, color_space)
+    if color_space == "linear":
+        return shadow_plate(srgb_to_linear(plate), gbuffer, receivers, lights,
+                            [decode_shadow_model(s) for s in shadow_models], proxies)
+    return srgb_to_linear(shadow_plate(plate, gbuffer, receivers, lights, shadow_models, proxies))
+
+
 def composite_frame(
     plate: ArrayLike,
     gbuffer: GBuffer,
@@ -115,6 +190,7 @@ def composite_frame(
     proxies: Sequence[ProxySpec],
     *,
     color_space: str = "encoded",
+    bleed: ArrayLike | None = None,
 ) -> CompositeResult:
     """The object over the shadowed plate; see the module docstring.
 
@@ -122,19 +198,21 @@ def composite_frame(
         CompositeInputError: (a ValueError) on an unknown ``color_space``, a plate that is
             not (H, W, 3), or any error of :func:`shadow_plate` / :func:`object_color`.
     """
-    if color_space not in COLOR_SPACES:
-        raise CompositeInputError(f"color_space must be one of {COLOR_SPACES}; got {color_space!r}")
-    plate = np.asarray(plate, dtype=np.float32)
-    if plate.ndim != 3 or plate.shape[-1] != 3:
-        raise CompositeInputError(f"plate must have shape (H, W, 3); got {plate.shape}")
+    plate = _checked_plate(plate, color_space)
     if color_space == "linear":
         plate = srgb_to_linear(plate)
         shadow_models = [decode_shadow_model(s) for s in shadow_models]
         materials = [decode_material(m) for m in materials]
 
     shadowed = shadow_plate(plate, gbuffer, aovs, lights, shadow_models, proxies)
+    bled = None
+    if bleed is not None:  # colour bleeding onto the real scene (beyond the book, qcusd.composite.bleed)
+        linear = color_space == "linear"
+        bled = bleed_light(plate if linear else srgb_to_linear(plate), gbuffer, bleed, lights,
+                           shadow_models if linear else [decode_shadow_model(m) for m in shadow_models], proxies)
+        shadowed = _add_linear(shadowed, bled, linear)
     mixed, refl, refr = apply_reflections(shadowed, gbuffer, aovs, materials, shadow_models, proxies)
-    rgb, alpha = object_color(aovs, materials, shadow_models)
+    rgb, alpha, bounce = _object_rgb(aovs, materials, shadow_models, color_space)
     if alpha.shape != shadowed.shape[:2]:
         raise CompositeInputError(f"the object's AOVs have shape {alpha.shape}, the plate {shadowed.shape[:2]}")
     comp = over_plate(mixed, rgb, alpha)
@@ -148,4 +226,4 @@ def composite_frame(
     obj = color_point(rgb, alpha).astype(np.float32, copy=False)
     # the EXR's refl/refr layers (qcusd.output.frame_layers writes them when set): returned, the
     # renderer's AOVs are left as they came
-    return CompositeResult(comp, shadowed, obj, color_space, refl, refr)
+    return CompositeResult(comp, shadowed, obj, color_space, refl, refr, bled, bounce)

@@ -41,7 +41,7 @@ from qcusd.values import AOVs, GBuffer, LightSpec, ProxySpec, Receives, ShadowMo
 from .errors import CompositeInputError
 from .shadow_model import ShadowModel, ambient_pyramid, normalise_shadow_model
 
-__all__ = ["shadow_model_map", "lit_state", "shadow_ratio", "shadow_plate", "pixel_visibility"]
+__all__ = ["shadow_model_map", "lit_state", "shadow_ratio", "shadow_plate", "pixel_visibility", "lit_irradiance"]
 
 
 def shadow_model_map(
@@ -209,6 +209,36 @@ def shadow_plate(
             ratio[blend] = ratio[blend] + share * (r_u[blend] - ratio[blend])
             changed |= blend
     out[changed] = plate[changed] * ratio[changed]
+    return out
+
+
+def lit_irradiance(
+    gbuffer: GBuffer,
+    lights: Sequence[LightSpec],
+    shadow_models: Sequence[ShadowModelSpec],
+    proxies: Sequence[ProxySpec],
+    where: NDArray[np.bool_],
+) -> NDArray[np.float32]:
+    """F′(o) (H, W, 3): the normalised shadow model at each pixel's own lit state (A = 1), i.e. its
+    irradiance relative to the model's all-lit state C_1…1 (Ch. 12.3–12.5), at the pixels
+    ``where``; 1 elsewhere and everywhere when the shot has no shadow model. The winner's layer
+    only (at anti-aliased mask edges the under layer is not mixed in)."""
+    shape = tuple(gbuffer.shape)
+    out = np.ones(shape + (3,), np.float32)
+    if not shadow_models:
+        return out
+    model_map = shadow_model_map(gbuffer, shadow_models, proxies)
+    masks: dict[int, NDArray] = {}
+    for m, spec in enumerate(shadow_models):
+        sel = np.asarray(where, bool) & (model_map == m)
+        if not np.any(sel):
+            continue
+        model = normalise_shadow_model(spec)
+        for k in model.light_indices:
+            if k not in masks:
+                masks[k] = lit_state(lights, k, shape)
+        o = _columns([masks[k][sel] for k in model.light_indices], int(sel.sum()))
+        out[sel] = ambient_pyramid(model, o, np.ones(int(sel.sum()), np.float32))
     return out
 
 

@@ -95,6 +95,14 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
     stored = DiffuseModel(*(enc(c) for c in (model.c00, model.c01, model.c10, model.c11)))
     for key, value in stored.corners().items():
         getattr(api, f"Create{key.capitalize()}Attr")(Gf.Vec3f(*[float(v) for v in value]))
+    # Ch. 5 / 8.2: C(1,1) holds the light at the lit sample's cosine; the "ray" form lets faces
+    # turned more directly at the light come out brighter than the sample
+    cosine, why = lit_cosine(shot, lit)
+    if cosine is not None:
+        api.CreateIlluminationRangeAttr(Gf.Vec2f(0.0, float(cosine)))
+        api.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)
+        steps.append(f"illumination range (0, {cosine:.4f}): the lit sample's cosine to light 0, "
+                     "\"ray\" form above it (Ch. 5, 8.2)")
     report = {
         "shot": shot_path, "material": material, "created": created, "kernel": kernel,
         "pixels": {"lit": list(lit), "shadow": list(shadow), "contact": list(contact)},
@@ -105,7 +113,8 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
         "controls_255": {k: [round(float(x) * 255.0, 1) for x in v] for k, v in stored.corners().items()},
         # in the space the method works in (decoded for linear shots)
         "value_c00": {"sampled": rgb_to_hsv(sampled.c00)[2], "new": rgb_to_hsv(model.c00)[2]},
-        "warnings": _warnings(samples, stored),
+        "warnings": _warnings(samples, stored) + ([] if cosine is not None else [why]),
+        "lit_cosine": cosine,
     }
     if dry_run:
         report["written"] = []
@@ -119,6 +128,31 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
     written.append(shot_path)
     report["written"] = written
     return report
+
+
+def lit_cosine(shot, lit) -> tuple[float | None, str]:
+    """n_S·n_L of the lit sample: the proxy normal at pixel ``lit`` and the direction to light 0
+    (index 0); (None, why) when the pixel has no proxy or the shot no such light."""
+    from qcusd.proxy import build_gbuffer
+
+    light = next((l for l in shot.indexed_lights if l.index == 0), None)
+    if light is None or shot.camera is None:
+        return None, "no light with qc:light:index 0: the illumination range is left as it was"
+    gb = build_gbuffer(shot.camera, shot.proxies, lights=shot.indexed_lights)
+    x, y = int(lit[0]), int(lit[1])
+    h, w = gb.shape
+    if not (0 <= x < w and 0 <= y < h) or int(gb.proxy_id[y, x]) < 0:
+        return None, f"--lit {x},{y} has no proxy: the illumination range is left as it was"
+    n = np.asarray(gb.normal[y, x], np.float64)
+    if light.kind == "distant":
+        to_light = np.asarray(light.direction, np.float64)
+    else:
+        to_light = np.asarray(light.position, np.float64) - np.asarray(gb.position[y, x], np.float64)
+    c = float(np.dot(n, to_light) / (np.linalg.norm(n) * np.linalg.norm(to_light)))
+    if not (np.isfinite(c) and c > 0.05):
+        return None, (f"--lit {x},{y}: the proxy there faces away from light 0 (cosine {c:.3f}): "
+                      "the illumination range is left as it was")
+    return min(c, 1.0), ""
 
 
 def swatch_image(model: DiffuseModel, size: int = 128) -> np.ndarray:

@@ -179,13 +179,14 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
 
 
 def object_monotonicity(obj: np.ndarray, t: np.ndarray | None, a: np.ndarray, *, alpha_min: float = 0.999,
-                        rng: int = 0) -> dict:
+                        rng: int = 0, bounce: np.ndarray | None = None) -> dict:
     """(c) The object's shading against its illumination parameters, over its fully covered
     pixels. ``t`` is one light's (H, W) or every light's (L, H, W) diffuse parameter t_i, ``a``
     the ambient one. Gives the fraction of pixel pairs ordered the same way in luminance as in
     Σt_i and as in a, and — the partial order the book's models obey (monotone in each
     parameter, Ch. 9) — among pairs with every t_i and a not smaller, luminance not smaller
-    (``joint``; 1.0 = monotone)."""
+    (``joint``; 1.0 = monotone). ``bounce`` (H, W, 3): the light the object gathered from the real
+    scene, a further parameter of the joint order (its luminance) when the frame has it."""
     alpha = obj[..., 3]
     sel = alpha >= alpha_min
     out = {"pixels": int(sel.sum())}
@@ -206,6 +207,9 @@ def object_monotonicity(obj: np.ndarray, t: np.ndarray | None, a: np.ndarray, *,
     i = g.integers(0, lum.size, MAX_PAIRS)
     j = g.integers(0, lum.size, MAX_PAIRS)
     params = np.vstack([t_s, a_s[None]])
+    if bounce is not None:
+        b = np.asarray(bounce, np.float64)[sel] @ np.array([0.2126, 0.7152, 0.0722])
+        params = np.vstack([params, b[None]])
     dom = np.all(params[:, j] >= params[:, i], axis=0) & np.any(params[:, j] > params[:, i], axis=0)
     eps = 1e-6
     out["joint"] = float(np.mean(lum[j][dom] >= lum[i][dom] - eps)) if dom.any() else 1.0

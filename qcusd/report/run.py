@@ -104,6 +104,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
 
     also = _secondary_receivers(shot, exr, result if exr is None else None, shape)
     also |= _under_changes(exr, result, shape)
+    also |= _bleed_changes(exr, result, shape)
     changed = predicted_change(shadow, ao, obj[..., 3], also=also)
     prop = outside_proportionality(comp, plate, changed)
 
@@ -124,7 +125,8 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
         base = result.plate if result is not None else apply_caustics(plate, caustic_free, vis)
     ratios = shadow_ratios(comp, base, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
                            lambda k: regions[k], decode=decode, shadow_plate=caustic_free)
-    mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a)
+    mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a,
+                               bounce=_bounce(exr, result))
 
     tiles = [("plate", plate), ("composite", comp)]
     for i in range(shadow.shape[0]):
@@ -205,6 +207,33 @@ def _under_changes(exr, result, shape):
         for name, img in chans.items():
             if name.startswith(under):
                 m |= np.asarray(img) < 1.0
+    return m
+
+
+def _bounce(exr, result):
+    """The object's gathered light (H, W, 3), or None when the frame has none."""
+    if result is not None:
+        return result.bounce
+    from qcusd.imageio import read_exr
+
+    chans, _ = read_exr(exr)
+    names = [aovs.channel("bounce", c) for c in aovs.LAYER["bounce"].channels]
+    return np.stack([chans[n] for n in names], -1) if all(n in chans for n in names) else None
+
+
+def _bleed_changes(exr, result, shape):
+    """Real surfaces the object's own light reaches (colour bleeding, ``bleed.RGB`` ≠ 0)."""
+    if result is not None:
+        bleed = result.bleed
+        return np.zeros(shape, bool) if bleed is None else np.any(np.asarray(bleed) != 0, axis=-1)
+    from qcusd.imageio import read_exr
+
+    chans, _ = read_exr(exr)
+    m = np.zeros(shape, bool)
+    for c in aovs.LAYER["bleed"].channels:
+        name = aovs.channel("bleed", c)
+        if name in chans:
+            m |= np.asarray(chans[name]) != 0
     return m
 
 

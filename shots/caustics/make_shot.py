@@ -351,6 +351,7 @@ def write_usd(path, *, colors, picks, material):
     for key in ("c00", "c01", "c10", "c11"):
         getattr(bm, f"Create{key.capitalize()}Attr")(c3(material[key]))
     bm.CreateIlluminationRangeAttr(Gf.Vec2f(0.0, float(SUN_DIR[1])))  # t = 1 at the lit floor's cos θ
+    bm.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)  # Ch. 5: brighter than the sample facing the sun
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
 
     settings = UsdRender.Settings.Define(stage, "/Render/Settings")

@@ -331,6 +331,11 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
         getattr(bm, f"Create{key.capitalize()}Attr")(c3(material[key]))
     # Ch. 9.1: t = 1 at the sampled region's orientation (the ground), cos θ1 = n_L·n_ground
     bm.CreateIlluminationRangeAttr(Gf.Vec2f(cfg.illumination_low, float(np.dot(cfg.sun_dir, [0.0, 1.0, 0.0]))))
+    bm.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)  # Ch. 5: brighter than the sample facing the sun
+    if cfg.ambient_range[1] < 0:
+        # softer control functions that stand in for the sunlit ground's bounce light (glass):
+        # gathering bounce light as well would count it twice
+        bm.CreateBounceGainAttr(0.0)
     # the hemispherical light (Ch. 8.3): the bright sunlit ground lights what faces sideways or
     # down, so every normal at or above the horizon gets the full ambient (a = 1 from n·n_G ≥ 0)
     bm.CreateAmbientRangeAttr(Gf.Vec2f(*cfg.ambient_range))

@@ -221,6 +221,7 @@ def write_usd(path, w, h, plate_floor_colour):
     # t = 1 where the lamps light the table at the sampled pixel: cos θ there ≈ h / D
     cos1 = LAMP_HEIGHT / np.hypot(LAMP_HEIGHT, LAMP_OFFSET)
     bm.CreateIlluminationRangeAttr(Gf.Vec2f(0.0, float(cos1)))
+    bm.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)  # Ch. 5: brighter than the sample facing the light
     bm.CreateAmbientRangeAttr(Gf.Vec2f(-1.0, 0.0))
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(mat)
     stage.GetRootLayer().Save()

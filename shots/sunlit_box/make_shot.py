@@ -753,6 +753,7 @@ def write_usd(path, *, picks, colors, material, torus_local, torus_xform, ground
     # not 1; the book puts cos θ1 at the sampled region's value so that t = 1 there.
     cos_ground = float(np.dot(SUN_DIR, [0.0, 1.0, 0.0]))
     bm.CreateIlluminationRangeAttr(Gf.Vec2f(0.0, cos_ground))
+    bm.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)  # Ch. 5: brighter than the sample facing the sun
     mat.GetPrim().SetCustomDataByKey("qcusd:albedo", c3(TORUS_ALBEDO))
     mat.GetPrim().SetCustomDataByKey("qcusd:groundMeanAlbedo", c3(ground_albedo))
     mat.GetPrim().SetCustomDataByKey("qcusd:Cm", c3(material["C_m"]))

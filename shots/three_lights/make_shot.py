@@ -432,6 +432,7 @@ def set_material(path, plate8, buf):
     bm = qc.BarycentricMaterialAPI(stage.GetPrimAtPath("/World/Looks/SphereWhite"))
     bm.CreateTintAttr().Set(Gf.Vec3f(*map(float, tint)))
     bm.CreateIlluminationRangeAttr().Set(Gf.Vec2f(0.0, float(np.min(cos))))
+    bm.CreateIlluminationFormAttr(qc.ILLUMINATION_FORM_RAY)  # Ch. 5: brighter than the sample facing a light
     stage.GetRootLayer().Save()
     return {"tint_linear": tint.tolist(), "cos_theta1": cos, "c111_pixel": [int(x), int(y)]}
 

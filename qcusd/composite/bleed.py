@@ -1,0 +1,77 @@
+"""Colour bleeding from the CG object onto the real scene (beyond the book; next to Ch. 10–13).
+
+The ambient pass counts a hemisphere ray from a real surface that meets the object as lost sky
+(``ao.A``, the ambient pyramid of Ch. 12.5). The object also sends light there: the bleed pass
+(renderer/bleed_pass.py) gathers it as E/π in the plate's linear values — the mean, over the
+cosine-weighted rays, of the object's shaded colour where they meet it. A Lambertian surface of
+reflectance ρ adds ρ ⊙ E/π, so with the plate P, the re-lit plate P′ = P × new / old (Ch. 10–13)
+and the gathered light G, all linear:
+
+    out = P′ + ρ ⊙ G,    ρ = P / F′(o)
+
+ρ is estimated from the plate: its colour over its irradiance as the shadow model gives it —
+F′(o), the normalised model at the pixel's own lit state, is the irradiance relative to the
+all-lit state, which is taken as 1 in linear plate values (a white surface lit like C_1…1 shows
+as 1.0; the same exposure assumption as the bounce light's ``qc:bounceGain``,
+:mod:`qcusd.composite.bounce`). So a white floor next to a red object turns pink, and the
+object's new shadow takes a tint of its colour. Only ambient receivers get it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qcusd.values import GBuffer, LightSpec, ProxySpec, Receives, ShadowModelSpec
+
+from .errors import CompositeInputError
+from .shadows import lit_irradiance
+
+__all__ = ["receiver_reflectance", "bleed_light", "hidden_colour"]
+
+
+def receiver_reflectance(plate_linear: NDArray, irradiance: NDArray) -> NDArray[np.float32]:
+    """ρ = P / F′(o) per channel (any shape …, 3); 0 where the irradiance is not positive."""
+    p = np.asarray(plate_linear, np.float32)
+    e = np.asarray(irradiance, np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.divide(p, e, out=np.zeros(np.broadcast_shapes(p.shape, e.shape), np.float32), where=e > 0)
+
+
+def bleed_light(plate_linear: NDArray, gbuffer: GBuffer, gathered: NDArray, lights: Sequence[LightSpec],
+                shadow_models_linear: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec]) -> NDArray[np.float32]:
+    """ρ ⊙ G (H, W, 3), linear: the light the object adds to each ambient receiver.
+
+    ``shadow_models_linear``: the shot's shadow models with decoded (linear) colours.
+    """
+    plate = np.asarray(plate_linear, np.float32)
+    g = np.asarray(gathered, np.float32)
+    if g.shape != plate.shape or plate.shape[:2] != tuple(gbuffer.shape):
+        raise CompositeInputError(f"bleed: the gathered light {g.shape} must match the plate {plate.shape}")
+    where = gbuffer.receives_mask(Receives.AMBIENT) & np.any(g != 0, axis=-1)
+    out = np.zeros(plate.shape, np.float32)
+    if not where.any():
+        return out
+    irradiance = lit_irradiance(gbuffer, lights, shadow_models_linear, proxies, where)
+    out[where] = receiver_reflectance(plate[where], irradiance[where]) * g[where]
+    return out
+
+
+#: a visible object pixel counts as unlit when the sum of its lights' illumination t_i is below this
+UNLIT = 0.05
+
+
+def hidden_colour(colour_linear: NDArray, alpha: NDArray, objlight: NDArray | None = None) -> NDArray[np.float64]:
+    """(3,) the colour the bleed pass gives object points the camera does not see: the mean of the
+    object's visible (α > 0.5, finite) straight linear colour where no light reaches it (Σ t_i <
+    :data:`UNLIT`, ``objlight`` (n, H, W)) — the side a real surface in the object's shadow
+    faces — else of all its visible pixels; 0 without any."""
+    c = np.asarray(colour_linear, np.float64)
+    vis = (np.asarray(alpha) > 0.5) & np.all(np.isfinite(c), axis=-1)
+    if objlight is not None and np.asarray(objlight).shape[0]:
+        dark = vis & (np.asarray(objlight, np.float64).sum(axis=0) < UNLIT)
+        if dark.any():
+            return c[dark].mean(axis=0)
+    return c[vis].mean(axis=0) if vis.any() else np.zeros(3)
