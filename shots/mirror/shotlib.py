@@ -1,14 +1,17 @@
-"""Shared builder of the synthetic reflection/refraction shots (shots/mirror, shots/glass).
+"""Shared builder of the synthetic truth shots shots/mirror, shots/glass, shots/bleed_wall and
+shots/ground_bounce.
 
 A shot is a Mitsuba 3 scene of "real" shapes (ground, a caster of a sun shadow, mirrors,
-glass) under a small sun and a constant sky, path-traced twice with the same seed — without
-(``plate.png``) and with (``truth.png``) the CG object, a torus. From the scene itself the
-builder derives what a user would otherwise paint: anti-aliased coverage masks (4 × 4
-sub-pixel centres), the sun's shadow mask of the plate (transparent shapes do not block it),
-the control colours of Ch. 9.1 / 12 (5 × 5 averages of the plate at chosen pixels) and the
-object's diffuse material by the multiplication method (Ch. 9.3) — and writes ``shot.usda``
-through :mod:`qcusd.schema`. Small helpers (sRGB, PNG I/O, 5 × 5 windows, the torus mesh,
-Mitsuba meshes) are reused from ``shots/sunlit_box/make_shot.py`` through importlib.
+glass, walls) under a small sun and a constant sky, path-traced twice with the same seed —
+without (``plate.png``) and with (``truth.png``) the CG object, a torus unless the shot gives
+its own mesh (``ShotConfig.object_mesh``). From the scene itself the builder derives what a
+user would otherwise paint: anti-aliased coverage masks (4 × 4 sub-pixel centres), the sun's
+shadow mask of the plate on the shapes ``ShotConfig.sun_mask_codes`` (the ground unless the
+shot says otherwise; transparent shapes do not block it), the control colours of Ch. 9.1 / 12
+(5 × 5 averages of the plate at chosen pixels) and the object's diffuse material by the
+multiplication method (Ch. 9.3) — and writes ``shot.usda`` through :mod:`qcusd.schema`. Small
+helpers (sRGB, PNG I/O, 5 × 5 windows, the torus mesh, Mitsuba meshes) are reused from
+``shots/sunlit_box/make_shot.py`` through importlib.
 """
 
 from __future__ import annotations
@@ -78,6 +81,9 @@ class ShotConfig:
     clip: tuple = (0.05, 1000.0)
     ambient_range: tuple = (-1.0, 0.0)
     illumination_low: float = 0.0   # cos θ0 of the sun's control function (Ch. 8.2)
+    object_mesh: tuple | None = None   # local (points, normals, uvs or None, triangles); None: the torus
+    object_name: str = "Torus"         # the CG object's prim /World/<name>, its look <name>Diffuse
+    sun_mask_codes: tuple = (GROUND_ID,)  # shape codes whose plate pixels get sun-mask rays
 
     @property
     def fov_x(self) -> float:
@@ -98,7 +104,7 @@ def camera_matrix(cfg: ShotConfig) -> np.ndarray:
 
 
 def torus_object(cfg: ShotConfig):
-    pts, nrm, uv, tris = SB.torus_mesh()
+    pts, nrm, uv, tris = SB.torus_mesh() if cfg.object_mesh is None else cfg.object_mesh
     m = cfg.object_xform
     return (pts, nrm, uv, tris), pts @ m[:3, :3].T + m[:3, 3], nrm @ m[:3, :3].T
 
@@ -187,7 +193,7 @@ def buffers(mi, cfg: ShotConfig, scene_plate, scene_truth, scene_vis, scene_vis_
         ids_t[rows] = ids_of(scene_truth, scene_truth.ray_intersect(ray)).reshape(len(rows), -1)
         p = np.stack([np.asarray(c) for c in si.p], -1)
         pos[rows] = p.reshape(len(rows), -1, 3)
-        surf = np.flatnonzero(ids == GROUND_ID)
+        surf = np.flatnonzero(np.isin(ids, cfg.sun_mask_codes))
         if len(surf):
             sub = dr.gather(type(si), si, mi.UInt32(surf.astype(np.uint32)))
             for scene, target in ((scene_vis, vis), (scene_vis_opaque or scene_vis, vis_o)):
@@ -312,11 +318,11 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
     gp.CreateShadowModelRel().SetTargets([sm.GetPath()])
     add_proxies(stage, qc, {"gf": gf, "c3": c3, "Sdf": Sdf, "UsdGeom": UsdGeom, "Vt": Vt, "Gf": Gf})
 
-    obj = UsdGeom.Xform.Define(stage, "/World/Torus")
+    obj = UsdGeom.Xform.Define(stage, f"/World/{cfg.object_name}")
     obj.AddTransformOp().Set(gf(cfg.object_xform))
     qc.InsertAPI.Apply(obj.GetPrim()).CreateCastsShadowsAttr(True)
     pts, nrm, uv, tris = torus_local
-    mesh = UsdGeom.Mesh.Define(stage, "/World/Torus/Mesh")
+    mesh = UsdGeom.Mesh.Define(stage, f"/World/{cfg.object_name}/Mesh")
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(tris), 3, np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(tris.ravel().astype(np.int32)))
@@ -324,7 +330,7 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
     mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, pts.min(axis=0))), Gf.Vec3f(*map(float, pts.max(axis=0)))]))
-    mat = UsdShade.Material.Define(stage, "/World/Looks/TorusDiffuse")
+    mat = UsdShade.Material.Define(stage, f"/World/Looks/{cfg.object_name}Diffuse")
     bm = qc.BarycentricMaterialAPI.Apply(mat.GetPrim())
     bm.CreateModelAttr(qc.MODEL_DIFFUSE)
     for key in ("c00", "c01", "c10", "c11"):
