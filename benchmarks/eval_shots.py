@@ -4,7 +4,10 @@
 
 A shot has ground truth when its folder holds ``truth.png``, ``plate.png`` and
 ``truth_object_mask.png`` (the path-traced scene with and without the CG object, and the
-object's pixels). The markdown table it prints is the one in the README.
+object's pixels). The markdown tables it prints are the ones in the README: PSNR per shot, then
+the error budget (``qcusd eval``'s split of the changed region by geometry, from the frame's
+EXR; see qcusd/evaluate.py): per part the composite's PSNR (dB), its share of the composite's
+squared error over the changed region, and the part's pixel count.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ SHOTS = os.path.join(os.path.dirname(HERE), "shots")
 
 def main(argv=None) -> int:
     from qcusd.cli import main as qcusd
-    from qcusd.evaluate import evaluate
+    from qcusd.evaluate import PARTS, evaluate, geometry_from_exr
     from qcusd.imageio import read_image
     from qcusd.shot import open_shot
 
@@ -34,6 +37,7 @@ def main(argv=None) -> int:
     print("| shot | changed px | composite frame / changed | paste frame / changed | plate frame / changed "
           "| gain over paste (changed) |")
     print("|---|---|---|---|---|---|")
+    budgets = []
     for name in names:
         folder = os.path.join(SHOTS, name)
         shot = open_shot(os.path.join(folder, "shot.usda"))
@@ -46,11 +50,27 @@ def main(argv=None) -> int:
         truth = read_image(os.path.join(folder, "truth.png"), channels=3)
         plate = read_image(os.path.join(folder, "plate.png"), channels=3)
         obj = read_image(os.path.join(folder, "truth_object_mask.png"))[..., 0] > 0.5
-        r = evaluate(comp, truth, plate, obj)
+        geometry = geometry_from_exr(os.path.join(out, f"{shot.frame_name(frame)}.exr"), truth.shape[:2])
+        r = evaluate(comp, truth, plate, obj, geometry)
+        budgets.append((name, r))
         c, pa, pl = r.row("composite"), r.row("paste"), r.row("plate")
         print(f"| {name} | {r.changed_pixels} | {c.psnr_frame:.2f} / **{c.psnr_changed:.2f}** | "
               f"{pa.psnr_frame:.2f} / {pa.psnr_changed:.2f} | {pl.psnr_frame:.2f} / {pl.psnr_changed:.2f} | "
               f"+{c.psnr_changed - pa.psnr_changed:.1f} dB |", flush=True)
+    print()
+    print("| shot | " + " | ".join(PARTS) + " |")
+    print("|---|" + "---|" * len(PARTS))
+    for name, r in budgets:
+        cells = []
+        for part in PARTS:
+            p = next((p for p in r.parts if p.name == part), None)
+            if p is None:
+                cells.append("n/a")
+            elif p.pixels == 0:
+                cells.append("— (0 px)")
+            else:
+                cells.append(f"{p.psnr['composite']:.1f} dB, {100 * p.share['composite']:.0f}% ({p.pixels} px)")
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     return 0
 
 

@@ -98,7 +98,7 @@ def main(argv=None):
     from qcusd.cli import main as qcusd
 
     cfg = config(mitsuba())
-    buf = lib.build(cfg, add_proxies, write_masks, spp=args.spp, out=args.out)
+    lib.build(cfg, add_proxies, write_masks, spp=args.spp, out=args.out)
     shot = os.path.join(args.out, "shot.usda")
     with open(os.path.join(args.out, "samples.json")) as f:
         report = json.load(f)
@@ -112,7 +112,6 @@ def main(argv=None):
     # the lit floor sample's cosine to the sun (what the sphere's sunward side exceeds)
     report["ground_lit_cos_sun"] = round(float(cfg.sun_dir[1]), 4)
     report["qcusd_material"] = argv_m[3:]
-    del buf
     with open(os.path.join(args.out, "samples.json"), "w") as f:
         json.dump(report, f, indent=2)
         f.write("\n")
