@@ -1017,6 +1017,32 @@ class _Reader:
 
     # -- proxies -----------------------------------------------------------------------------
 
+    def _read_glass(self, prim, api, spec: ProxySpec) -> None:
+        """qc:proxy:glass: a token of GLASS_MODELS; "solid" needs a closed proxy. Unset, the
+        fallback (solid for closed proxies, shell otherwise) is resolved here, so the ProxySpec
+        says what will be traced."""
+        from .proxy import is_closed
+
+        attr = api.GetGlassAttr()
+        value = self._authored(attr)
+        closed = is_closed(spec)
+        if value is None:
+            spec.glass = qc.GLASS_SOLID if closed else qc.GLASS_SHELL
+            return
+        value = str(value)
+        if value not in qc.GLASS_MODELS:
+            self.problems.add(prim.GetPath(), attr.GetName(),
+                              f"{value!r} (expected one of {', '.join(qc.GLASS_MODELS)})")
+            spec.glass = qc.GLASS_SHELL
+        elif value == qc.GLASS_SOLID and not closed:
+            what = "an open mesh" if spec.kind == "mesh" else f"a {spec.kind} proxy"
+            self.problems.add(prim.GetPath(), attr.GetName(),
+                              f"'solid' on {what} (expected a closed proxy: Sphere, Cube, Cylinder, Cone "
+                              "or a Mesh whose every edge two faces share; or 'shell')")
+            spec.glass = qc.GLASS_SHELL
+        else:
+            spec.glass = value
+
     def _read_proxies(self, prims, camera: Camera | None, sm_index: dict[str, int]) -> list[ProxySpec]:
         proxies = []
         for prim in prims:
@@ -1043,6 +1069,7 @@ class _Reader:
             spec.reflectance = float(self._value(api.GetReflectanceAttr(), 1.0))
             spec.roughness = float(self._value(api.GetRoughnessAttr(), 0.0))
             spec.holdout = bool(self._value(api.GetHoldoutAttr(), True))
+            self._read_glass(prim, api, spec)
             for attr_name, value in (("ior", spec.ior), ("thickness", spec.thickness)):
                 if not math.isfinite(value) or value <= 0:
                     attr = getattr(api, f"Get{attr_name.capitalize()}Attr")()

@@ -173,6 +173,31 @@ class ProxySpec:
     # (the plane, plus for each light's shadows the height integrated along the line to that
     # light, Ch. 7.1: GBuffer.light_pixels/light_points)
     normal_positions: str = "plane"
+    # ``qc:proxy:glass``: "solid" (both interfaces traced, beyond the book), "shell" (the book's
+    # thickness model, Ch. 7.3), or None = the fallback, solid for closed proxies (sphere, cube,
+    # cylinder, cone, closed mesh), shell otherwise (qcusd.proxy.glass_model)
+    glass: str | None = None
+
+
+@dataclass
+class GlassSolid:
+    """A closed refraction receiver traced as solid glass (``qc:proxy:glass = "solid"``), in world
+    space, built by the proxy stage (qcusd.proxy.glass_solids) for the renderer to intersect.
+
+    ``proxy_id`` indexes the shot's proxies (its pixels in ``GBuffer.proxy_id``), ``ior`` is η of
+    the glass (air outside). The surface is a closed triangle mesh ``points`` (V, 3) float64,
+    ``faces`` (F, 3) int32 with ``normals`` (V, 3) per-vertex shading normals (None = the flat
+    face normals); a sphere under a similarity transform is exact instead: ``sphere_center``
+    (3,) and ``sphere_radius`` > 0 (then points/faces are empty).
+    """
+
+    proxy_id: int
+    ior: float
+    points: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None = None
+    sphere_center: np.ndarray | None = None
+    sphere_radius: float = 0.0
 
 
 @dataclass
@@ -214,6 +239,8 @@ class GBuffer:
     # what the winner partly covers at its anti-aliased mask edges (coverage < 1): the G-buffer
     # of the best other proxy there (proxy id −1 elsewhere); None when there is no such pixel
     under: "GBuffer | None" = None
+    # the refraction receivers traced as solid glass (qc:proxy:glass = "solid"); empty when none
+    solids: list = field(default_factory=list)
 
     @property
     def shape(self) -> tuple[int, int]:

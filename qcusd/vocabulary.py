@@ -30,6 +30,12 @@ RECEIVES_REFLECTION = "reflection"
 RECEIVES_REFRACTION = "refraction"
 RECEIVES = (RECEIVES_SHADOW, RECEIVES_AMBIENT, RECEIVES_REFLECTION, RECEIVES_REFRACTION)
 
+#: QcProxyAPI ``qc:proxy:glass`` (how refraction through the proxy is traced; no schema fallback:
+#: unset = solid for closed proxies, shell otherwise — :func:`qcusd.proxy.solid.glass_model`)
+GLASS_SOLID = "solid"
+GLASS_SHELL = "shell"
+GLASS_MODELS = (GLASS_SOLID, GLASS_SHELL)
+
 #: QcBarycentricMaterialAPI ``qc:model``
 MODEL_DIFFUSE = "diffuse"
 MODEL_SHADOW_MODEL = "shadowModel"

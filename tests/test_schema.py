@@ -41,6 +41,7 @@ EXPECTED = {
         "qc:proxy:receives": ("token[]", ["shadow", "ambient"],
                               ["shadow", "ambient", "reflection", "refraction"]),
         "qc:proxy:ior": ("float", 1.5, None),
+        "qc:proxy:glass": ("token", None, ["solid", "shell"]),
         "qc:proxy:thickness": ("float", 1.0, None),
         "qc:proxy:reflectance": ("float", 1.0, None),
         "qc:proxy:roughness": ("float", 0.0, None),
@@ -110,7 +111,7 @@ EXPECTED_METHODS = {
                  "GetNormalPositionsAttr"],
     "QcProxyAPI": ["GetMaskAttr", "GetMaskPolygonAttr", "GetLayerAttr", "GetReceivesAttr",
                    "GetIorAttr", "GetThicknessAttr", "GetReflectanceAttr", "GetRoughnessAttr",
-                   "GetTranslucencyMaskAttr", "GetHoldoutAttr", "GetShadowModelRel"],
+                   "GetTranslucencyMaskAttr", "GetHoldoutAttr", "GetShadowModelRel", "GetGlassAttr"],
     "QcLightAPI": ["GetIndexAttr", "GetShadowMaskAttr", "GetCorrespondencesAttr",
                    "GetFocalAttr", "GetGroundNormalAttr", "GetDropoffAttr", "GetDropoffReferenceAttr",
                    "GetDropoffFormAttr"],
@@ -356,6 +357,7 @@ def test_token_constants_match_allowed_tokens():
     assert qc.COLOR_SPACES == allowed("QcPlate", "qc:colorSpace")
     assert (qc.COLOR_SPACE_ENCODED, qc.COLOR_SPACE_LINEAR) == ("encoded", "linear")
     assert qc.RECEIVES == allowed("QcProxyAPI", "qc:proxy:receives")
+    assert qc.GLASS_MODELS == allowed("QcProxyAPI", "qc:proxy:glass")
     assert qc.MODELS == allowed("QcBarycentricMaterialAPI", "qc:model")
     assert qc.MODEL_SHADOW_MODEL == "shadowModel"
 

@@ -19,6 +19,12 @@ air, η1 = 1).
   polarisations' reflectances: f_e = (r_s² + r_p²)/2 with r_s = (cos θi − η cos θT)/(cos θi +
   η cos θT) (((η−1)/(η+1))² at normal incidence, 1 at grazing; r_p² alone would vanish at
   Brewster's angle and drop the reflection at glass rims). cos θT = T·(−N).
+* Beyond the book, solid glass (``qc:proxy:glass = "solid"``): :func:`cross_interface` is one
+  smooth interface crossed from either side (Snell with η = η_beyond/η_here, f_e of that
+  interface, total internal reflection), :func:`solid_path` follows rays through a closed solid:
+  in by Snell, intersected from inside, out by Snell (or internally reflected, up to
+  :data:`MAX_INTERNAL_BOUNCES` times), the transmitted weights 1 − f_e of the two crossings
+  multiplied.
 """
 
 from __future__ import annotations
@@ -27,7 +33,15 @@ import numpy as np
 
 from .vec import dot, unit
 
-__all__ = ["reflect", "refract", "fresnel_fe", "cos_transmitted", "refracted_point"]
+__all__ = ["reflect", "refract", "fresnel_fe", "cos_transmitted", "refracted_point", "cross_interface",
+           "solid_path", "MAX_INTERNAL_BOUNCES", "PATH_LEFT", "PATH_TRAPPED", "PATH_LOST", "PATH_REFLECTED"]
+
+#: total internal reflections followed inside a solid; a ray still inside after them carries no light
+MAX_INTERNAL_BOUNCES = 4
+#: :func:`solid_path` status per ray: left the solid / still inside after MAX_INTERNAL_BOUNCES
+#: internal reflections / no exit found (a numerically missed surface) / reflected at the entry
+#: (η < 1 only)
+PATH_LEFT, PATH_TRAPPED, PATH_LOST, PATH_REFLECTED = 0, 1, 2, 3
 
 
 def reflect(normal: np.ndarray, eye: np.ndarray) -> np.ndarray:
@@ -87,3 +101,66 @@ def refracted_point(position: np.ndarray, normal: np.ndarray, eye: np.ndarray, e
     t = refract(normal, eye, eta)
     s = np.asarray(c, np.float64) * np.asarray(thickness, np.float64)
     return np.asarray(position, np.float64) + s[..., None] * t
+
+
+def cross_interface(direction: np.ndarray, normal: np.ndarray, eta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A ray of unit ``direction`` (…, 3) crossing a smooth interface with unit ``normal`` (either
+    orientation) into a medium of relative index ``eta`` = η_beyond/η_here (beyond the book: the
+    exit from glass is η = 1/ior). Returns the new unit direction (Ch. 7.3's T, or the mirror
+    direction R under total internal reflection), the transmitted weight 1 − f_e (Ch. 7.4; 0 under
+    total internal reflection) and the total-internal-reflection mask."""
+    d = np.asarray(direction, np.float64)
+    n = np.asarray(normal, np.float64)
+    eta = np.broadcast_to(np.asarray(eta, np.float64), d.shape[:-1])
+    n = np.where((dot(n, d) > 0.0)[..., None], -n, n)  # the normal on the incoming side
+    e = -d
+    cos_i = np.clip(dot(e, n), 0.0, 1.0)
+    tir = _radicand(cos_i, eta) < 0.0
+    return refract(n, e, eta), np.where(tir, 0.0, 1.0 - fresnel_fe(cos_i, eta)), tir
+
+
+def solid_path(origin: np.ndarray, direction: np.ndarray, normal: np.ndarray, eta, intersect, *,
+               max_bounces: int = MAX_INTERNAL_BOUNCES, eps: float = 2e-5):
+    """Rays through a closed solid of relative index ``eta`` (air outside; beyond the book, the
+    solid glass of ``qc:proxy:glass``).
+
+    ``origin`` (N, 3) the entry points on the surface, ``direction`` (N, 3) the incoming unit
+    directions, ``normal`` (N, 3) the surface normal there (either orientation).
+    ``intersect(o, d) -> (t, n)``: the nearest hit t > 0 (inf where none) of rays o + t·d with the
+    solid's surface and its normal (either orientation) — the caller's geometry.
+
+    Returns ``(exit_point, exit_direction, weight, status)``: where a ray left the solid and in
+    which direction, its transmitted weight Π(1 − f_e) over the entry and the exit (an internal
+    reflection under total internal reflection weighs 1), and its status (``PATH_LEFT``; or
+    ``PATH_TRAPPED`` after ``max_bounces`` internal reflections, ``PATH_LOST`` when no exit is
+    found, ``PATH_REFLECTED`` when the entry itself reflects — these carry weight 0 and keep
+    their last point and direction). Each new segment starts ``eps``·(1 + |p|∞) along its
+    direction (off the surface it leaves).
+    """
+    p = np.array(origin, np.float64).reshape(-1, 3)
+    n_rays = len(p)
+    eta = np.broadcast_to(np.asarray(eta, np.float64), (n_rays,))
+    d, w, tir = cross_interface(np.asarray(direction, np.float64).reshape(-1, 3),
+                                np.asarray(normal, np.float64).reshape(-1, 3), eta)
+    status = np.where(tir, PATH_REFLECTED, PATH_TRAPPED)
+    inside = ~tir
+    for _ in range(max_bounces + 1):
+        idx = np.flatnonzero(inside)
+        if len(idx) == 0:
+            break
+        start = p[idx] + (eps * (1.0 + np.abs(p[idx]).max(axis=1)))[:, None] * d[idx]
+        t, n_hit = intersect(start, d[idx])
+        t = np.asarray(t, np.float64)
+        lost = ~np.isfinite(t)
+        status[idx[lost]] = PATH_LOST
+        inside[idx[lost]] = False
+        idx, start, t, n_hit = idx[~lost], start[~lost], t[~lost], np.asarray(n_hit, np.float64)[~lost]
+        p[idx] = start + t[:, None] * d[idx]
+        d_new, w_new, tir_new = cross_interface(d[idx], n_hit, 1.0 / eta[idx])
+        d[idx] = d_new
+        w[idx] *= np.where(tir_new, 1.0, w_new)  # an internal reflection keeps all the light
+        left = idx[~tir_new]
+        status[left] = PATH_LEFT
+        inside[left] = False
+    w = np.where(status == PATH_LEFT, w, 0.0)
+    return p, d, w, status

@@ -16,6 +16,7 @@ from .normalmap import (camera_to_world_normals, decode_normal_map, encode_norma
                         inflate_mask, normal_map_positions, poisson_height, vector_field)
 from ..algebra.optics import cos_transmitted, fresnel_fe, reflect, refract, refracted_point  # noqa: F401
 from .proxymesh import build_proxy_mesh
+from .solid import glass_model, glass_solids, is_closed, is_closed_mesh, solid_intersector
 from .rays import PlateRays, look_at, pixel_centres, plate_rays, view_depth
 from .surface import ProxySurface, proxy_surface
 from .trimesh import intersect_triangles
@@ -29,5 +30,5 @@ __all__ = [
     "normal_map_positions", "normals_from_positions", "pixel_centres", "plate_rays",
     "polygon_area", "proxy_surface", "rasterize_polygon", "unproject_depth", "view_depth",
     "poisson_height", "vector_field", "inflate_mask", "cos_transmitted", "fresnel_fe", "reflect", "refract",
-    "refracted_point",
+    "refracted_point", "glass_model", "glass_solids", "is_closed", "is_closed_mesh", "solid_intersector",
 ]

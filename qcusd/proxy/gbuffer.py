@@ -24,6 +24,7 @@ from .discontinuity import DEFAULT_MAX_SLOPE
 from .lightpath import light_image_directions, light_path_height
 from .proxymesh import build_proxy_mesh
 from .rays import plate_rays, view_depth
+from .solid import glass_solids
 from .surface import proxy_surface
 
 __all__ = ["build_gbuffer"]
@@ -44,6 +45,9 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
     (coverage below 1): per pixel the best of the other proxies, everywhere (so that its
     positions and footprints are those of a whole surface), but receiving nothing outside
     those edge pixels — the edge pixel's uncovered part gets its own shadow.
+
+    ``solids``: the refraction receivers with ``qc:proxy:glass`` "solid" (by default the closed
+    ones) as world-space closed surfaces (:func:`qcusd.proxy.solid.glass_solids`).
     """
     rays = plate_rays(camera)
     surfaces = [proxy_surface(rays, spec, max_slope=max_slope) for spec in proxies]
@@ -60,6 +64,7 @@ def build_gbuffer(camera: Camera, proxies: list[ProxySpec], *, lights=None,
     if any(int(p.receives) & int(Receives.REFRACTION) for p in proxies):
         g.behind = _merge(camera, rays, proxies, surfaces, skip_refraction=True)
         g.behind_mesh = behind_glass_mesh(g)
+        g.solids = glass_solids(proxies)  # the closed receivers traced as solid glass (beyond the book)
     return g
 
 

@@ -10,7 +10,8 @@ reflection on the globe and its sun shadow.
 Proxies: the ground plane, the box as a masked cube (an occluder and holdout only), the globe
 as a masked UsdGeom.Sphere receiving reflection and refraction with qc:proxy:ior = 1.5 and
 qc:proxy:thickness = 0.024 (two walls: c·T·0.024 m displaces the refracted ray, Ch. 7.3; c =
-N·E is 0 at the silhouette). The shared builder is ``shots/mirror/shotlib.py``. Run::
+N·E is 0 at the silhouette) and qc:proxy:glass = "shell" (hollow: the book's thin-shell model,
+not the solid glass a closed Sphere defaults to). The shared builder is ``shots/mirror/shotlib.py``. Run::
 
     python shots/glass/make_shot.py            # the committed files (256 spp)
     python shots/glass/make_shot.py --spp 32   # quick look
@@ -101,6 +102,8 @@ def add_proxies(stage, qc, h):
     gp.CreateReceivesAttr(Vt.TokenArray([qc.RECEIVES_REFLECTION, qc.RECEIVES_REFRACTION]))
     gp.CreateIorAttr(GLOBE_IOR)
     gp.CreateThicknessAttr(2 * GLOBE_WALL)
+    # a hollow globe: the book's thin-shell model (a closed Sphere would default to solid glass)
+    gp.CreateGlassAttr(qc.GLASS_SHELL)
 
 
 def main(argv=None):
