@@ -8,6 +8,12 @@ For every receiver pixel with ``reflection`` (``refraction``) and each of its ``
 * reflection (Ch. 7.2): the ray from q along R = −E + 2(N·E)N;
 * refraction (Ch. 7.3): T from η = ``qc:proxy:ior``, p′ = q + c·T·``qc:proxy:thickness``, the
   ray from p′ along −E (c = 0 at silhouettes ⇒ the straight-through ray: no distortion);
+* solid glass (beyond the book; receivers with ``qc:proxy:glass = "solid"``, :mod:`.solid_glass`):
+  the camera ray through the lane's sub-pixel position is traced through both interfaces of the
+  closed proxy and the ray leaves from the exit point; its transmitted weight w = Π(1 − f_e)
+  weighs the lane. So that the compositor's (1 − f)·X_T — f the entry's f_e at the pixel —
+  transmits exactly Σ w·(what the lane sees)/spp, the pixel's coverage and background fraction
+  are Σ w·hit / (spp·(1 − f)) (at most 1) and its t_i / a are averaged with the weights w;
 * glossy / translucent (Ch. 7.5, distributed ray tracing): where ``qc:proxy:roughness`` r > 0 the
   direction is jittered uniformly in the cone of half-angle r·45° about it (a reflected
   direction that ends up below the surface is mirrored back above it);
@@ -30,6 +36,7 @@ import math
 import numpy as np
 
 from qcusd.algebra.optics import fresnel_fe, reflect, refract
+from qcusd.aovs import WEIGHT
 from qcusd.backend import mitsuba
 from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
 
@@ -38,6 +45,7 @@ from .gbuffer_arrays import GBufferArrays
 from .object_pass import reduce_samples, sample_columns
 from .rng import LaneSampler, lane_rng
 from .scenes import ProxyScene
+from .solid_glass import SolidGlass
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402
@@ -123,11 +131,20 @@ class SecondaryPass:
         if gbuffer.behind_mesh is not None and len(self.refr_pixels):  # built by the proxy stage
             self.behind_scene = ProxyScene(gbuffer.behind_mesh).scene
         self.thickness = np.where(valid, self.c, 0.0).reshape(h, w).astype(np.float32)
+        # solid glass (beyond the book): the refraction receivers traced through both interfaces
+        self.solid = None
+        self.proxy_id = np.asarray(gbuffer.proxy_id, np.int64).reshape(-1)
+        if gbuffer.solids and len(self.refr_pixels):
+            self.solid = SolidGlass(gbuffer.solids)
+            self.solid_pixel = np.isin(self.proxy_id, self.solid.proxy_ids) & refr
+            # 1 − f at the pixel: the compositor's weight on the refracted image
+            self.transmit = (1.0 - f).astype(np.float64)
 
     # ------------------------------------------------------------------ lanes
 
     def lanes(self, kind: str, pixels: np.ndarray, spp: int, key: int):
-        """Ray origins/directions (float64) of every (pixel, sample) lane, lane-major."""
+        """Ray origins/directions (float64) of every (pixel, sample) lane, lane-major, and the
+        lanes' transmitted weights (None unless some lane is on solid glass)."""
         g = self.g
         pix = np.repeat(pixels, spp)
         k = np.tile(np.arange(spp, dtype=np.int64), len(pixels))
@@ -145,6 +162,18 @@ class SecondaryPass:
             t = refract(n, e, self.ior[pix])
             o = q + (self.c[pix] * self.thickness_scale[pix])[:, None] * t
             d = -e
+        weight = None
+        if kind == "refraction" and self.solid is not None:
+            sel = np.flatnonzero(self.solid_pixel[pix])
+            if len(sel):
+                w_img = self.g.width
+                co, cd = self.camera.pixel_rays((pix[sel] % w_img) + u[sel], (pix[sel] // w_img) + v[sel])
+                entered, xo, xd, xw = self.solid.trace(self.proxy_id[pix[sel]], co, cd)
+                sel = sel[entered]
+                o, d = o.copy(), d.copy()
+                o[sel], d[sel] = xo[entered], xd[entered]
+                weight = np.ones(len(pix))
+                weight[sel] = xw[entered]
         rough = self.roughness[pix]
         if np.any(rough > 0):
             sel = rough > 0
@@ -158,7 +187,7 @@ class SecondaryPass:
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
         o = o + scale[:, None] * (n if kind == "reflection" else d)
         centre = (u - 0.5) ** 2 + (v - 0.5) ** 2
-        return pix, k, o, d, centre
+        return pix, k, o, d, centre, weight
 
     # ------------------------------------------------------------------ one frame
 
@@ -183,7 +212,7 @@ class SecondaryPass:
         traced_pixels = 0
         for s in range(0, len(pixels), per_chunk):
             chunk = pixels[s:s + per_chunk]
-            pix, k, o, d, centre = self.lanes(kind, chunk, spp, key)
+            pix, k, o, d, centre, weight = self.lanes(kind, chunk, spp, key)
             maxt = np.full(len(pix), np.inf)
             may = _rays_meet_sphere(o, d, bounds, maxt)
             # the pixels with at least one lane that may hit: trace all their lanes through qc_aov
@@ -198,15 +227,17 @@ class SecondaryPass:
                 cols, r1, bg_hit, vis = self._trace_lanes(integrator, scene, proxy_scene, pix[lane_sel], k[lane_sel],
                                                           o[lane_sel], d[lane_sel], key)
                 rays += r1
-                cols = [c.reshape(len(sub), spp) for c in cols]
-                res = reduce_samples(sample_columns(integrator, cols),
-                                     centre[lane_sel].reshape(len(sub), spp).astype(np.float32), spp, n_lights)
-                alpha[sub] = res["alpha"]
+                cols = sample_columns(integrator, [c.reshape(len(sub), spp) for c in cols])
+                lw = None if weight is None else weight[lane_sel].reshape(len(sub), spp)
+                if lw is not None:  # solid glass: each lane weighs its transmitted weight
+                    cols[WEIGHT] = (cols[WEIGHT] * lw).astype(np.float32)
+                res = reduce_samples(cols, centre[lane_sel].reshape(len(sub), spp).astype(np.float32), spp, n_lights)
+                alpha[sub] = res["alpha"] if lw is None else self._per_transmit(sub, res["alpha"])
                 material[sub] = res["material"]
                 obj_a[sub] = res["objlight_a"]
                 for i in range(n_lights):
                     objlight[i, sub] = res["objlight"][i]
-                self._store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis)
+                self._store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis, lw)
                 traced_pixels += len(sub)
             rest = ~lane_sel
             if rest.any() and proxy_scene and n_lights:
@@ -215,7 +246,8 @@ class SecondaryPass:
                 bg_hit = np.isfinite(t_proxy)
                 vis, r3 = self._shadow_vis(integrator, scene, pix[rest], k[rest], o[rest], d[rest], t_proxy, bg_hit, key)
                 rays += r2 + r3
-                self._store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis)
+                lw = None if weight is None else weight[rest].reshape(len(sub), spp)
+                self._store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis, lw)
             rays_total += rays
         stats.update(pixels=traced_pixels, rays=rays_total)
         hits = SecondaryHits(alpha=alpha.reshape(h, w), material=material.reshape(h, w),
@@ -224,9 +256,24 @@ class SecondaryPass:
                              background_visibility=bg_vis.reshape(n_lights, h, w))
         return hits, stats
 
-    @staticmethod
-    def _store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis):
+    def _per_transmit(self, sub: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Σ w·(…)/spp on solid-glass pixels divided by their 1 − f (at most 1); as is elsewhere."""
+        solid = self.solid_pixel[sub]
+        t = self.transmit[sub]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            y = np.where(t > 0, np.minimum(x / np.where(t > 0, t, 1.0), 1.0), 0.0)
+        return np.where(solid, y, x).astype(np.float32)
+
+    def _store_background(self, sub, spp, bg_hit, vis, bg_frac, bg_vis, weight=None):
         bh = bg_hit.reshape(len(sub), spp).astype(np.float32)
+        if weight is not None:  # solid glass: the lanes' transmitted weights
+            bh = (bh * weight).astype(np.float32)
+            nb = bh.sum(axis=1)
+            bg_frac[sub] = self._per_transmit(sub, nb / spp)
+            for i in range(vis.shape[0]):
+                vi = vis[i].reshape(len(sub), spp)
+                bg_vis[i, sub] = np.where(nb > 0, (vi * bh).sum(axis=1) / np.where(nb > 0, nb, 1), 1.0)
+            return
         nb = bh.sum(axis=1)
         bg_frac[sub] = nb / spp
         for i in range(vis.shape[0]):
