@@ -50,11 +50,18 @@ class SolidGlass:
     def __init__(self, solids: list[GlassSolid]):
         self.scenes: dict[int, "mi.Scene"] = {}
         self.ior: dict[int, float] = {}
+        self.bounds: dict[int, tuple[np.ndarray, float]] = {}  # a sphere around each solid
         for i, s in enumerate(solids):
             if not np.isfinite(s.ior) or s.ior <= 0:
                 raise RendererParameterError(f"GlassSolid[{i}].ior must be finite and > 0, got {s.ior}")
             self.scenes[int(s.proxy_id)] = _solid_scene(i, s)
             self.ior[int(s.proxy_id)] = float(s.ior)
+            if s.sphere_radius > 0:
+                self.bounds[int(s.proxy_id)] = (np.asarray(s.sphere_center, np.float64), float(s.sphere_radius))
+            else:
+                pts = np.asarray(s.points, np.float64)
+                c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+                self.bounds[int(s.proxy_id)] = (c, float(np.linalg.norm(pts - c, axis=1).max()))
 
     @property
     def proxy_ids(self) -> np.ndarray:
@@ -87,12 +94,18 @@ class SolidGlass:
             sel = np.flatnonzero(pid == p)
             if len(sel) == 0:
                 continue
-            t, n = self.intersect(scene, o[sel], d[sel])
+            # start each camera ray just before the solid's bounding sphere: Mitsuba intersects in
+            # float32, and an origin far away (the book's orthographic camera is 10⁴ units off)
+            # would cost the entry point its precision
+            c, r = self.bounds[p]
+            t0 = np.maximum(np.einsum("ij,ij->i", c - o[sel], d[sel]) - 1.01 * r - 1e-6, 0.0)
+            start = o[sel] + t0[:, None] * d[sel]
+            t, n = self.intersect(scene, start, d[sel])
             hit = np.isfinite(t)
             sel = sel[hit]
             if len(sel) == 0:
                 continue
-            entry = o[sel] + t[hit, None] * d[sel]
+            entry = start[hit] + t[hit, None] * d[sel]
             xo, xd, xw, status = solid_path(entry, d[sel], n[hit], self.ior[p],
                                             lambda a, b, sc=scene: self.intersect(sc, a, b))
             entered[sel] = True
