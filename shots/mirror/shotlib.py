@@ -72,6 +72,8 @@ class ShotConfig:
     transparent: tuple = ()      # keys whose shadows the control-colour samples avoid
     object_albedo: np.ndarray = field(default_factory=lambda: np.array([0.6, 0.2, 0.1]))
     object_xform: np.ndarray = field(default_factory=lambda: np.eye(4))
+    # more tori of the same CG object (world transforms), merged into its one mesh
+    extra_object_xforms: tuple = ()
     spp: int = 256
     max_depth: int = 8
     seed: int = 11
@@ -100,6 +102,20 @@ def camera_matrix(cfg: ShotConfig) -> np.ndarray:
 def torus_object(cfg: ShotConfig):
     pts, nrm, uv, tris = SB.torus_mesh()
     m = cfg.object_xform
+    if cfg.extra_object_xforms:
+        # each extra torus in the object's local frame: inv(object_xform) · its world transform
+        inv = np.linalg.inv(m)
+        parts = [(pts, nrm, uv, tris)]
+        for x in cfg.extra_object_xforms:
+            local = inv @ np.asarray(x, np.float64)
+            p = pts @ local[:3, :3].T + local[:3, 3]
+            nn = nrm @ np.linalg.inv(local[:3, :3])
+            parts.append((p, nn / np.linalg.norm(nn, axis=1, keepdims=True), uv, tris))
+        offsets = np.cumsum([0] + [len(q[0]) for q in parts[:-1]])
+        pts = np.concatenate([q[0] for q in parts])
+        nrm = np.concatenate([q[1] for q in parts])
+        uv = np.concatenate([q[2] for q in parts])
+        tris = np.concatenate([q[3] + o for q, o in zip(parts, offsets)])
     return (pts, nrm, uv, tris), pts @ m[:3, :3].T + m[:3, 3], nrm @ m[:3, :3].T
 
 
