@@ -261,7 +261,9 @@ def test_glass_model_fallback_and_closed_meshes():
     # only refraction receivers become solids; a shell sphere stays the book's model
     assert glass_solids([ProxySpec("/S", "sphere")]) == []
     assert glass_solids([dataclasses.replace(ball(), glass="shell")]) == []
-    with pytest.raises(ValueError, match="needs a closed proxy"):
+    from qcusd.exceptions import ShotError
+
+    with pytest.raises(ShotError, match="needs a closed proxy"):
         glass_solids([dataclasses.replace(open_, receives=Receives.REFRACTION, glass="solid")])
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..algebra.vec import apply, unit
+from ..exceptions import ShotError
 from ..values import GlassSolid, ProxySpec, Receives
 from ..vocabulary import GLASS_MODELS, GLASS_SHELL, GLASS_SOLID
 from .gprims import axis_index, intersect_gprim
@@ -52,7 +53,7 @@ def glass_model(spec: ProxySpec) -> str:
     (a closed gprim, or a mesh whose every edge two faces share), shell for any other."""
     if spec.glass is not None:
         if spec.glass not in GLASS_MODELS:
-            raise ValueError(f"proxy {spec.path}: glass must be one of {GLASS_MODELS}, not {spec.glass!r}")
+            raise ShotError(f"proxy {spec.path}: glass must be one of {GLASS_MODELS}, not {spec.glass!r}")
         return spec.glass
     return GLASS_SOLID if is_closed(spec) else GLASS_SHELL
 
@@ -164,7 +165,7 @@ def glass_solids(proxies: list[ProxySpec], *, tessellation: int = TESSELLATION) 
         if not int(spec.receives) & int(Receives.REFRACTION) or glass_model(spec) != GLASS_SOLID:
             continue
         if not is_closed(spec):
-            raise ValueError(f"proxy {spec.path}: glass 'solid' needs a closed proxy (a sphere, cube, cylinder, "
+            raise ShotError(f"proxy {spec.path}: glass 'solid' needs a closed proxy (a sphere, cube, cylinder, "
                              f"cone or closed mesh), not a {'open ' if spec.kind == 'mesh' else ''}{spec.kind}")
         out.append(_solid(i, spec, tessellation))
     return out
@@ -182,5 +183,5 @@ def solid_intersector(spec: ProxySpec):
             return t, n
         return intersect
     if spec.kind not in CLOSED_GPRIMS:
-        raise ValueError(f"proxy {spec.path}: a {spec.kind} is not a closed gprim")
+        raise ShotError(f"proxy {spec.path}: a {spec.kind} is not a closed gprim")
     return lambda o, d: intersect_gprim(spec.kind, spec.params, spec.to_world, o, d, bounded=True)
