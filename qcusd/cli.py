@@ -7,6 +7,7 @@ exit status 2, and no partial output is ever left behind.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .exceptions import QcusdError
@@ -154,6 +155,14 @@ def main(argv: list[str] | None = None) -> int:
                 only_record()
         except KeyboardInterrupt:  # one that came outside _main's own handler: the status below
             pass
+        except BrokenPipeError:
+            # the reader of our output went away (`qcusd eval … | head`): stop quietly, as Unix
+            # tools do, instead of a traceback (and of another one when Python flushes stdout)
+            try:
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            except OSError:
+                pass
+            return 141  # 128 + SIGPIPE, what a shell reports for a tool killed by the broken pipe
         except Exception:
             # a library the interrupt left half-initialised (a USD module whose import it cut
             # short) fails next: the run was stopped, and says so rather than with a traceback

@@ -74,3 +74,43 @@ def box_mean(img: np.ndarray, k: int) -> np.ndarray:
     r = k // 2
     out[r:r + s.shape[0], r:r + s.shape[1]] = s / (k * k)
     return out
+
+
+def surface_mean(img: np.ndarray, valid: np.ndarray, depth: np.ndarray, label: np.ndarray, radius: int,
+                 depth_tolerance: float) -> np.ndarray:
+    """``img`` (H, W, 3) averaged, at each ``valid`` pixel, over the valid neighbours of its (2r+1)²
+    window with the same ``label`` whose ``depth`` is within ``depth_tolerance`` of its own
+    (relative): a cross-bilateral box filter for light that is smooth across a surface but
+    estimated with noise. Other pixels keep their value; a NaN pixel stays and is skipped by its
+    neighbours."""
+    b = np.asarray(img, np.float32)
+    z = np.asarray(depth, np.float64)
+    m = np.asarray(label)
+    out = b.copy()
+    obj = np.asarray(valid, bool) & np.isfinite(z)
+    if radius <= 0 or not obj.any():
+        return out
+    ys, xs = np.nonzero(obj)
+    y0, y1 = max(ys.min() - radius, 0), min(ys.max() + radius + 1, obj.shape[0])
+    x0, x1 = max(xs.min() - radius, 0), min(xs.max() + radius + 1, obj.shape[1])
+    bc, zc, mc, oc = b[y0:y1, x0:x1], z[y0:y1, x0:x1], m[y0:y1, x0:x1], obj[y0:y1, x0:x1]
+    oc = oc & np.all(np.isfinite(bc), axis=-1)
+    h, w = oc.shape
+    pad = lambda x, v: np.pad(x, [(radius, radius), (radius, radius)] + [(0, 0)] * (x.ndim - 2),  # noqa: E731
+                              constant_values=v)
+    bp, zp, mp, op = pad(np.where(oc[..., None], bc, 0.0), 0.0), pad(zc, np.inf), pad(mc, -1), pad(oc, False)
+    acc = np.zeros((h, w, 3), np.float64)
+    count = np.zeros((h, w), np.float64)
+    tol = depth_tolerance * np.abs(zc)
+    for dy in range(2 * radius + 1):
+        for dx in range(2 * radius + 1):
+            zq = zp[dy:dy + h, dx:dx + w]
+            with np.errstate(invalid="ignore"):  # inf − inf outside the object: no neighbour
+                near = np.abs(zq - zc) <= tol
+            ok = op[dy:dy + h, dx:dx + w] & (mp[dy:dy + h, dx:dx + w] == mc) & near
+            acc += np.where(ok[..., None], bp[dy:dy + h, dx:dx + w], 0.0)
+            count += ok
+    sel = oc & (count > 0)
+    region = out[y0:y1, x0:x1]
+    region[sel] = (acc[sel] / count[sel][:, None]).astype(np.float32)
+    return out

@@ -56,7 +56,7 @@ from qcusd.exceptions import RendererParameterError
 
 #: the most rays per receiver pixel of the bleed pass (its light is smooth; the ambient pass has the
 #: shot's qc:render:aoSamples)
-BLEED_SAMPLES = 32
+BLEED_SAMPLES = 16
 #: the object pass's per-pixel outputs, stored in AOVs (the AOV table's qc_aov samples with a pixel value)
 OBJECT_AOVS = tuple(s for s in SAMPLES if s.key is not None)
 
@@ -255,6 +255,9 @@ class FrameRenderer:
             h, w = self.shape
             out = np.zeros((h * w, 3), np.float32)
             sel = self.candidates.ao_pixels(geo.bounds_casters, radius)
+            # only where the ambient pass's rays met the object: elsewhere it covers less than one
+            # of qc:render:aoSamples cosine-weighted rays, and its light is negligible
+            sel = sel[frame.receivers.ao.reshape(-1)[sel] < 1.0]
             if len(sel):
                 out[sel] = trace_bleed(geo.scene_casters, n_rays, radius,
                                        stream_key(s.seed, frame.frame_seed, PASS_BLEED), self.gbuffer.dr(), sel,

@@ -44,13 +44,22 @@ def test_bleed_light_uses_the_shadow_models_irradiance_of_each_pixels_lit_state(
     model = ShadowModelSpec("/SM", [0], colors=np.array([[0.2, 0.2, 0.2], [0.8, 0.4, 0.8]]))
     plate = np.full((2, 3, 3), 0.4, np.float32)
     g = np.zeros((2, 3, 3), np.float32)
-    g[0, :2] = (1.0, 0.5, 0.0)
+    g[...] = (1.0, 0.5, 0.0)  # uniform: the averaging over the surface leaves it as it is
     ground = [ProxySpec("/Ground", "plane")]
     out = bleed_light(plate, gb, g, [sun], [model], ground)
     # lit pixel: F′(1) = 1 → ρ = P; shadowed pixel: F′(0) = C_0 / C_1 = (0.25, 0.5, 0.25) → ρ = P / F′
     np.testing.assert_allclose(out[0, 0], [0.4, 0.2, 0.0], rtol=1e-6)
     np.testing.assert_allclose(out[0, 1], [1.6, 0.4, 0.0], rtol=1e-6)
-    assert np.all(out[1] == 0) and np.all(out[0, 2] == 0)
+    np.testing.assert_allclose(out[1], np.broadcast_to([0.4, 0.2, 0.0], (3, 3)), rtol=1e-6)
+    # decode=True: the plate is sRGB-encoded and decoded at the receivers
+    from qcusd.composite import srgb_to_linear
+
+    enc = bleed_light(plate, gb, g, [sun], [model], ground, decode=True)
+    np.testing.assert_allclose(enc[0, 0], srgb_to_linear(np.float32(0.4)) * np.float32([1, 0.5, 0]), rtol=1e-5)
+    # the estimate is averaged over the surface: a lone noisy pixel is spread over its neighbours
+    spike = np.zeros((2, 3, 3), np.float32)
+    spike[1, 1] = 6.0
+    assert 0 < bleed_light(plate, gb, spike, [sun], [model], ground)[1, 1, 0] < 0.4 * 6.0
     # only ambient receivers get it
     assert np.all(bleed_light(plate, _gbuffer(receives=Receives.SHADOW), g, [sun], [model], ground) == 0)
 
@@ -75,7 +84,7 @@ def test_a_receiver_under_a_uniform_sphere_gathers_its_colour_times_the_form_fac
     cam = Camera.default(w, h)
     gb = plane_gbuffer(cam, (0, 0, 0), (0, 0, 1), receives=Receives.SHADOW | Receives.AMBIENT)
     centre, radius = np.array([-20.0, 0.0, 17.0]), 16.0
-    fr = FrameRenderer(cam, gb, None, [], RenderSettings(ao_samples=32, spp=1, ao_radius=1e4))
+    fr = FrameRenderer(cam, gb, None, [], RenderSettings(ao_samples=64, spp=1, ao_radius=1e4))
     passes = fr.begin([uv_sphere(centre, radius)], [(0.0, 1.0)])
     colour = np.broadcast_to(np.float32([0.5, 0.25, 1.0]), (h, w, 3))
     # the camera sees the sphere's top: its view depth is the distance below the eye (z = 1e4)
@@ -83,11 +92,14 @@ def test_a_receiver_under_a_uniform_sphere_gathers_its_colour_times_the_form_fac
     p = gb.position.astype(np.float64)
     d = np.linalg.norm(centre - p, axis=-1)
     ff = (radius / d) ** 2 * (centre[2] / d)
-    far = d > radius + 4
+    # away from the contact, where the sphere covers enough of the sky that the ambient pass's 64
+    # rays meet it (the bleed pass skips receivers whose ambient rays all missed: ≤ 0.5 % here)
+    far = (d > radius + 4) & (ff > 0.08)
+    assert far.sum() > 1000
     err = (g[..., 2] - ff)[far]
-    assert abs(err.mean()) < 0.003, err.mean()  # unbiased: 32 rays a pixel only make it noisy
+    assert abs(err.mean()) < 0.003, err.mean()  # unbiased: 16 rays a pixel only make it noisy
     rows = np.abs(np.where(far, g[..., 2] - ff, 0).sum(axis=0) / np.maximum(far.sum(axis=0), 1))
-    assert np.percentile(rows[far.sum(axis=0) > 20], 90) < 0.02  # column means: the noise averages out
+    assert np.percentile(rows[far.sum(axis=0) > 10], 90) < 0.03  # column means: the noise averages out
     np.testing.assert_allclose(g[..., 0][far], 0.5 * g[..., 2][far], rtol=1e-5)
 
 

@@ -134,3 +134,23 @@ def test_eval_reads_a_qcusd_exrs_comp_layer_by_name(tmp_path):
     write_exr(exr, {"obj.R": z, "obj.G": z, "obj.B": z, "comp.R": z + 0.5, "comp.G": z + 0.25, "comp.B": z + 1},
               compression="zip")
     assert np.allclose(_load_rgb(exr)[0, 0], [0.5, 0.25, 1.0])
+
+
+def test_a_closed_output_pipe_ends_quietly_without_a_traceback(tmp_path):
+    """`qcusd eval … | head -0`: the reader is gone before qcusd writes; no traceback."""
+    import subprocess
+    import sys as _sys
+
+    import numpy as np
+
+    from qcusd.imageio import write_png
+
+    img = tmp_path / "a.png"
+    write_png(str(img), np.full((8, 8, 3), 0.5))
+    read, write = os.pipe()
+    os.close(read)  # nobody will read qcusd's output
+    p = subprocess.run([_sys.executable, "-m", "qcusd", "eval", str(img), str(img), str(img)],
+                       stdout=write, stderr=subprocess.PIPE, text=True, cwd=str(tmp_path))
+    os.close(write)
+    assert "Traceback" not in p.stderr, p.stderr
+    assert p.returncode == 141

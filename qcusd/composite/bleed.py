@@ -26,10 +26,18 @@ from numpy.typing import NDArray
 
 from qcusd.values import GBuffer, LightSpec, ProxySpec, Receives, ShadowModelSpec
 
+from qcusd.imageops import dilate, surface_mean
+
+from .encoding import srgb_to_linear
 from .errors import CompositeInputError
 from .shadows import lit_irradiance
 
-__all__ = ["receiver_reflectance", "bleed_light", "hidden_colour"]
+__all__ = ["FILTER_RADIUS", "DEPTH_TOLERANCE", "receiver_reflectance", "bleed_light", "hidden_colour"]
+
+#: half-width (px) of the window the gathered light is averaged over (:func:`bleed_light`)
+FILTER_RADIUS = 2
+#: receivers count as one surface when their view depths are within this fraction
+DEPTH_TOLERANCE = 0.02
 
 
 def receiver_reflectance(plate_linear: NDArray, irradiance: NDArray) -> NDArray[np.float32]:
@@ -41,21 +49,30 @@ def receiver_reflectance(plate_linear: NDArray, irradiance: NDArray) -> NDArray[
 
 
 def bleed_light(plate_linear: NDArray, gbuffer: GBuffer, gathered: NDArray, lights: Sequence[LightSpec],
-                shadow_models_linear: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec]) -> NDArray[np.float32]:
+                shadow_models_linear: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec], *,
+                decode: bool = False) -> NDArray[np.float32]:
     """ρ ⊙ G (H, W, 3), linear: the light the object adds to each ambient receiver.
 
-    ``shadow_models_linear``: the shot's shadow models with decoded (linear) colours.
+    ``shadow_models_linear``: the shot's shadow models with decoded (linear) colours; ``decode``:
+    the plate is in its sRGB encoding (decoded here, at the receiving pixels only).
     """
     plate = np.asarray(plate_linear, np.float32)
     g = np.asarray(gathered, np.float32)
     if g.shape != plate.shape or plate.shape[:2] != tuple(gbuffer.shape):
         raise CompositeInputError(f"bleed: the gathered light {g.shape} must match the plate {plate.shape}")
-    where = gbuffer.receives_mask(Receives.AMBIENT) & np.any(g != 0, axis=-1)
+    ambient = gbuffer.receives_mask(Receives.AMBIENT)
+    gathered_here = np.any(g != 0, axis=-1)
+    if not (ambient & gathered_here).any():
+        return np.zeros(plate.shape, np.float32)
+    # the gathered light is smooth across a surface, its 16-ray estimate is not: averaged over the
+    # receivers of the same proxy at the same depth nearby (qcusd.imageops.surface_mean)
+    where = ambient & dilate(gathered_here, FILTER_RADIUS)
+    g = surface_mean(g, where, gbuffer.depth, gbuffer.proxy_id, FILTER_RADIUS, DEPTH_TOLERANCE)
+    where &= np.any(g != 0, axis=-1)
     out = np.zeros(plate.shape, np.float32)
-    if not where.any():
-        return out
     irradiance = lit_irradiance(gbuffer, lights, shadow_models_linear, proxies, where)
-    out[where] = receiver_reflectance(plate[where], irradiance[where]) * g[where]
+    p = srgb_to_linear(plate[where]) if decode else plate[where]
+    out[where] = receiver_reflectance(p, irradiance[where]) * g[where]
     return out
 
 

@@ -31,6 +31,8 @@ from numpy.typing import NDArray
 
 from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, RealRadiance, ShadowModelSpec
 
+from qcusd.imageops import surface_mean
+
 from .encoding import srgb_to_linear
 from .errors import CompositeInputError
 
@@ -87,42 +89,11 @@ def filter_bounce(bounce: NDArray, alpha: NDArray, depth: NDArray, material: NDA
                   radius: int = FILTER_RADIUS) -> NDArray[np.float32]:
     """``bounce`` (H, W, 3) averaged over each object pixel's (2r+1)² window, over the neighbours
     of the same material whose view depth is within :data:`DEPTH_TOLERANCE` of its own
-    (a cross-bilateral box filter: gathered light is smooth across a surface, its estimate from
-    a few dozen rays a pixel is not — "sandpaper" — and the depth test keeps it from leaking
-    across the object's own silhouettes). Pixels with no object keep their value; NaN stays
-    where it was and is skipped by its neighbours."""
-    b = np.asarray(bounce, np.float32)
-    a = np.asarray(alpha)
-    z = np.asarray(depth, np.float64)
+    (:func:`qcusd.imageops.surface_mean`): gathered light is smooth across a surface, its
+    estimate from a few dozen rays a pixel is not ("sandpaper"), and the depth test keeps it from
+    leaking across the object's own silhouettes. Pixels with no object keep their value."""
     m = np.asarray(material)
-    out = b.copy()
-    obj = (a > 0) & (m >= 0) & np.isfinite(z)
-    if radius <= 0 or not obj.any():
-        return out
-    ys, xs = np.nonzero(obj)
-    y0, y1 = max(ys.min() - radius, 0), min(ys.max() + radius + 1, obj.shape[0])
-    x0, x1 = max(xs.min() - radius, 0), min(xs.max() + radius + 1, obj.shape[1])
-    bc, zc, mc, oc = b[y0:y1, x0:x1], z[y0:y1, x0:x1], m[y0:y1, x0:x1], obj[y0:y1, x0:x1]
-    oc = oc & np.all(np.isfinite(bc), axis=-1)
-    h, w = oc.shape
-    pad = lambda x, v: np.pad(x, [(radius, radius), (radius, radius)] + [(0, 0)] * (x.ndim - 2),  # noqa: E731
-                              constant_values=v)
-    bp, zp, mp, op = pad(np.where(oc[..., None], bc, 0.0), 0.0), pad(zc, np.inf), pad(mc, -1), pad(oc, False)
-    acc = np.zeros((h, w, 3), np.float64)
-    count = np.zeros((h, w), np.float64)
-    tol = DEPTH_TOLERANCE * np.abs(zc)
-    for dy in range(2 * radius + 1):
-        for dx in range(2 * radius + 1):
-            zq = zp[dy:dy + h, dx:dx + w]
-            with np.errstate(invalid="ignore"):  # inf − inf outside the object: no neighbour
-                near = np.abs(zq - zc) <= tol
-            ok = op[dy:dy + h, dx:dx + w] & (mp[dy:dy + h, dx:dx + w] == mc) & near
-            acc += np.where(ok[..., None], bp[dy:dy + h, dx:dx + w], 0.0)
-            count += ok
-    sel = oc & (count > 0)
-    region = out[y0:y1, x0:x1]
-    region[sel] = (acc[sel] / count[sel][:, None]).astype(np.float32)
-    return out
+    return surface_mean(bounce, (np.asarray(alpha) > 0) & (m >= 0), depth, m, radius, DEPTH_TOLERANCE)
 
 
 def lit_colors(materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],

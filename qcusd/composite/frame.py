@@ -116,9 +116,12 @@ def _add_linear(rgb: NDArray[np.float32], added: NDArray[np.float32], linear: bo
     """``rgb`` (working space) plus linear light ``added``, only where something is added (light adds
     in linear light: an encoded colour is decoded, added to and re-encoded)."""
     lit = np.any(added != 0, axis=-1)
+    out = np.array(rgb, dtype=np.float32)
     if linear:
-        return np.where(lit[..., None], rgb + added, rgb).astype(np.float32)
-    return np.where(lit[..., None], linear_to_srgb(srgb_to_linear(rgb) + added), rgb).astype(np.float32)
+        out[lit] = out[lit] + added[lit]
+    else:
+        out[lit] = linear_to_srgb(srgb_to_linear(out[lit]) + added[lit])
+    return out
 
 
 def _object_rgb(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
@@ -148,7 +151,10 @@ def object_linear(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: 
         materials = [decode_material(m) for m in materials]
         return _object_rgb(aovs, materials, shadow_models, color_space)[:2]
     rgb, alpha, _ = _object_rgb(aovs, materials, shadow_models, color_space)
-    return srgb_to_linear(rgb).astype(np.float32), alpha
+    out = np.zeros(rgb.shape, np.float32)
+    seen = alpha > 0  # elsewhere the colour is 0 (object_color), in either space
+    out[seen] = srgb_to_linear(rgb[seen])
+    return out, alpha
 
 
 def _checked_plate(plate: ArrayLike, color_space: str) -> NDArray[np.float32]:
@@ -208,8 +214,9 @@ def composite_frame(
     bled = None
     if bleed is not None:  # colour bleeding onto the real scene (beyond the book, qcusd.composite.bleed)
         linear = color_space == "linear"
-        bled = bleed_light(plate if linear else srgb_to_linear(plate), gbuffer, bleed, lights,
-                           shadow_models if linear else [decode_shadow_model(m) for m in shadow_models], proxies)
+        bled = bleed_light(plate, gbuffer, bleed, lights,
+                           shadow_models if linear else [decode_shadow_model(m) for m in shadow_models], proxies,
+                           decode=not linear)
         shadowed = _add_linear(shadowed, bled, linear)
     mixed, refl, refr = apply_reflections(shadowed, gbuffer, aovs, materials, shadow_models, proxies)
     rgb, alpha, bounce = _object_rgb(aovs, materials, shadow_models, color_space)
