@@ -1,6 +1,6 @@
 """Render every bundled shot that has ground truth and print its ``qcusd eval`` rows.
 
-    python benchmarks/eval_shots.py [--out /tmp/qcusd_eval] [SHOT ...]
+    python benchmarks/eval_shots.py [--out /tmp/qcusd_eval] [--effects] [SHOT ...]
 
 A shot has ground truth when its folder holds ``truth.png``, ``plate.png`` and
 ``truth_object_mask.png`` (the path-traced scene with and without the CG object, and the
@@ -8,6 +8,13 @@ object's pixels). The markdown tables it prints are the ones in the README: PSNR
 the error budget (``qcusd eval``'s split of the changed region by geometry, from the frame's
 EXR; see qcusd/evaluate.py): per part the composite's PSNR (dB), its share of the composite's
 squared error over the changed region, and the part's pixel count.
+
+``--effects`` adds a third table, before/after for each effect issue 13 added: every shot is
+rendered again from a copy of its folder with the effect turned off — "book": no light between
+the real scene and the object (``qc:render:bounce = false``) and the book's F (every material's
+``qc:illuminationForm = "segment"``); "+ ray form": the materials' authored forms; "all": the
+shot as it is (+ bounce light on the object and colour bleeding). For a shot with a solid glass
+proxy, also "shell": its solid proxies traced as the book's thin shell. Changed-region PSNR, dB.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("shots", nargs="*", help="shot folder names (default: all with truth)")
     ap.add_argument("--out", default="/tmp/qcusd_eval")
+    ap.add_argument("--effects", action="store_true", help="also the before/after table of each effect")
     args = ap.parse_args(argv)
     names = args.shots or sorted(
         os.path.basename(os.path.dirname(p)) for p in glob.glob(os.path.join(SHOTS, "*", "truth_object_mask.png"))
@@ -71,7 +79,73 @@ def main(argv=None) -> int:
             else:
                 cells.append(f"{p.psnr['composite']:.1f} dB, {100 * p.share['composite']:.0f}% ({p.pixels} px)")
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    if args.effects:
+        print()
+        print("| shot | book | + ray form | all (+ bounce, bleeding) | solid glass as shell |")
+        print("|---|---|---|---|---|")
+        for name, r in budgets:
+            book = _variant_psnr(name, args.out, bounce=False, form="segment")
+            ray = _variant_psnr(name, args.out, bounce=False)
+            shell = _variant_psnr(name, args.out, glass="shell") if _has_solid_glass(name) else None
+            print(f"| {name} | {book:.2f} | {ray:.2f} | **{r.row('composite').psnr_changed:.2f}** | "
+                  f"{'—' if shell is None else f'{shell:.2f}'} |", flush=True)
     return 0
+
+
+def _has_solid_glass(name: str) -> bool:
+    from qcusd.shot import open_shot
+    from qcusd.values import Receives
+
+    return any(getattr(p, "glass", None) == "solid" and int(p.receives) & int(Receives.REFRACTION)
+               for p in open_shot(os.path.join(SHOTS, name, "shot.usda")).proxies)
+
+
+def _variant_psnr(name: str, out: str, *, bounce: bool | None = None, form: str | None = None,
+                  glass: str | None = None) -> float:
+    """Changed-region PSNR of the shot rendered from a copy with the given effects changed."""
+    import shutil
+    import tempfile
+
+    from pxr import Usd, UsdRender
+
+    from qcusd import schema as qc
+    from qcusd.cli import main as qcusd
+    from qcusd.evaluate import evaluate
+    from qcusd.imageio import read_image
+    from qcusd.shot import open_shot
+
+    src = os.path.join(SHOTS, name)
+    with tempfile.TemporaryDirectory() as tmp:
+        # beside a copy of shots/_assets, for shots that reference ../_assets
+        folder = os.path.join(tmp, name)
+        shutil.copytree(src, folder)
+        if os.path.isdir(os.path.join(SHOTS, "_assets")):
+            os.symlink(os.path.join(SHOTS, "_assets"), os.path.join(tmp, "_assets"))
+        path = os.path.join(folder, "shot.usda")
+        stage = Usd.Stage.Open(path)
+        for prim in list(stage.Traverse()):
+            schemas = prim.GetAppliedSchemas()
+            if form is not None and "QcBarycentricMaterialAPI" in schemas:
+                qc.BarycentricMaterialAPI(prim).CreateIlluminationFormAttr(form)
+            if glass is not None and "QcProxyAPI" in schemas:
+                api = qc.ProxyAPI(prim)
+                if api.GetGlassAttr().Get() == "solid" or (not api.GetGlassAttr().HasAuthoredValue()):
+                    api.CreateGlassAttr(glass)
+        if bounce is not None:
+            settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
+            prim = settings[0] if settings else UsdRender.Settings.Define(stage, "/Render/Settings").GetPrim()
+            qc.RenderSettingsAPI.Apply(prim).CreateBounceAttr(bounce)
+        stage.Save()
+        shot = open_shot(path)
+        frame = shot.frames[0]
+        dest = os.path.join(out, "variants", name)
+        if qcusd(["render", path, "-o", dest, "--frames", f"{frame:g}", "-q"]) != 0:
+            return float("nan")
+        comp = read_image(os.path.join(dest, f"{shot.frame_name(frame)}.png"), channels=3)
+    truth = read_image(os.path.join(src, "truth.png"), channels=3)
+    plate = read_image(os.path.join(src, "plate.png"), channels=3)
+    obj = read_image(os.path.join(src, "truth_object_mask.png"))[..., 0] > 0.5
+    return evaluate(comp, truth, plate, obj).row("composite").psnr_changed
 
 
 if __name__ == "__main__":

@@ -81,7 +81,9 @@ class ShotConfig:
     max_depth: int = 8
     seed: int = 11
     clip: tuple = (0.05, 1000.0)
-    ambient_range: tuple = (-1.0, 0.0)
+    # the book's (−1, 1): a = the cosine-weighted share of the sky a face sees (the ground's light
+    # is gathered as bounce light, qcusd.composite.bounce, rather than stood in for by a softer F)
+    ambient_range: tuple = (-1.0, 1.0)
     illumination_low: float = 0.0   # cos θ0 of the sun's control function (Ch. 8.2)
     object_mesh: tuple | None = None   # local (points, normals, uvs or None, triangles); None: the torus
     object_name: str = "Torus"         # the CG object's prim /World/<name>, its look <name>Diffuse
@@ -358,8 +360,7 @@ def write_usd(cfg: ShotConfig, path, *, picks, colors, material, torus_local, ad
         # softer control functions that stand in for the sunlit ground's bounce light (glass):
         # gathering bounce light as well would count it twice
         bm.CreateBounceGainAttr(0.0)
-    # the hemispherical light (Ch. 8.3): the bright sunlit ground lights what faces sideways or
-    # down, so every normal at or above the horizon gets the full ambient (a = 1 from n·n_G ≥ 0)
+    # the hemispherical light (Ch. 8.3)
     bm.CreateAmbientRangeAttr(Gf.Vec2f(*cfg.ambient_range))
     mat.GetPrim().SetCustomDataByKey("qcusd:albedo", c3(cfg.object_albedo))
     mat.GetPrim().SetCustomDataByKey("qcusd:Cm", c3(material["C_m"]))
