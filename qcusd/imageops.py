@@ -78,13 +78,13 @@ def box_mean(img: np.ndarray, k: int) -> np.ndarray:
 
 def surface_mean(img: np.ndarray, valid: np.ndarray, depth: np.ndarray, label: np.ndarray, radius: int,
                  depth_tolerance: float) -> np.ndarray:
-    """``img`` (H, W, 3) averaged, at each ``valid`` pixel, over the valid neighbours of its (2r+1)²
-    window with the same ``label`` whose ``depth`` is within ``depth_tolerance`` of its own
+    """``img`` (H, W, 3) averaged, at each ``valid`` pixel, over the valid neighbours within
+    ``radius`` px with the same ``label`` whose ``depth`` is within ``depth_tolerance`` of its own
     (relative): a cross-bilateral box filter for light that is smooth across a surface but
-    estimated with noise. Other pixels keep their value; a NaN pixel stays and is skipped by its
-    neighbours."""
+    estimated with noise, run as a row pass then a column pass (2·(2r+1) shifts, not (2r+1)²).
+    Other pixels keep their value; a NaN pixel stays and is skipped by its neighbours."""
     b = np.asarray(img, np.float32)
-    z = np.asarray(depth, np.float64)
+    z = np.asarray(depth, np.float32)
     m = np.asarray(label)
     out = b.copy()
     obj = np.asarray(valid, bool) & np.isfinite(z)
@@ -95,22 +95,34 @@ def surface_mean(img: np.ndarray, valid: np.ndarray, depth: np.ndarray, label: n
     x0, x1 = max(xs.min() - radius, 0), min(xs.max() + radius + 1, obj.shape[1])
     bc, zc, mc, oc = b[y0:y1, x0:x1], z[y0:y1, x0:x1], m[y0:y1, x0:x1], obj[y0:y1, x0:x1]
     oc = oc & np.all(np.isfinite(bc), axis=-1)
-    h, w = oc.shape
-    pad = lambda x, v: np.pad(x, [(radius, radius), (radius, radius)] + [(0, 0)] * (x.ndim - 2),  # noqa: E731
-                              constant_values=v)
-    bp, zp, mp, op = pad(np.where(oc[..., None], bc, 0.0), 0.0), pad(zc, np.inf), pad(mc, -1), pad(oc, False)
-    acc = np.zeros((h, w, 3), np.float64)
-    count = np.zeros((h, w), np.float64)
-    tol = depth_tolerance * np.abs(zc)
-    for dy in range(2 * radius + 1):
-        for dx in range(2 * radius + 1):
-            zq = zp[dy:dy + h, dx:dx + w]
-            with np.errstate(invalid="ignore"):  # inf − inf outside the object: no neighbour
-                near = np.abs(zq - zc) <= tol
-            ok = op[dy:dy + h, dx:dx + w] & (mp[dy:dy + h, dx:dx + w] == mc) & near
-            acc += np.where(ok[..., None], bp[dy:dy + h, dx:dx + w], 0.0)
+    tol = np.float32(depth_tolerance) * np.abs(zc)
+    cur = np.where(oc[..., None], bc, np.float32(0.0)).astype(np.float32)
+    for axis in (1, 0):  # rows, then columns of the row means
+        acc = np.zeros_like(cur)
+        count = np.zeros(oc.shape, np.float32)
+        for d in range(-radius, radius + 1):
+            src = _shifted(cur, d, axis, 0.0)
+            ok = _shifted(oc, d, axis, False) & (_shifted(mc, d, axis, -1) == mc)
+            with np.errstate(invalid="ignore"):  # inf − inf where there is no neighbour
+                ok &= np.abs(_shifted(zc, d, axis, np.inf) - zc) <= tol
+            acc += np.where(ok[..., None], src, np.float32(0.0))
             count += ok
-    sel = oc & (count > 0)
+        cur = np.where((oc & (count > 0))[..., None], acc / np.maximum(count, 1)[..., None], cur)
+    sel = oc
     region = out[y0:y1, x0:x1]
-    region[sel] = (acc[sel] / count[sel][:, None]).astype(np.float32)
+    region[sel] = cur[sel]
+    return out
+
+
+def _shifted(a: np.ndarray, d: int, axis: int, fill) -> np.ndarray:
+    """``a`` moved so that out[i] = a[i + d] along ``axis`` (rows 0 / columns 1), ``fill`` outside."""
+    out = np.full_like(a, fill)
+    n = a.shape[axis]
+    if abs(d) >= n:
+        return out
+    src = [slice(None)] * a.ndim
+    dst = [slice(None)] * a.ndim
+    src[axis] = slice(max(d, 0), n + min(d, 0))
+    dst[axis] = slice(max(-d, 0), n - max(d, 0))
+    out[tuple(dst)] = a[tuple(src)]
     return out

@@ -6,7 +6,8 @@ proxy normal (jittered over the footprint, like the ambient pass), of length ao_
 the CG casters. A ray that meets the object gathers the object's own colour at the hit: where
 the camera sees that point (the hit projects to a pixel of the object whose view depth agrees
 within :data:`DEPTH_TOLERANCE`), the object's shaded colour at that pixel; where it does not
-(the object's far or under side), ``hidden`` — the mean colour of the object's visible pixels.
+(the object's far or under side), the mean colour of the object's visible pixels that no light
+reaches, or of those lit, by whether the hit's normal faces a light.
 The mean over the rays is E/π of the light arriving from the object, in the plate's linear
 values (cosine-weighted estimator); the compositor multiplies it by the real surface's
 reflectance (qcusd.composite.bleed).
@@ -30,11 +31,13 @@ DEPTH_TOLERANCE = 0.02
 
 
 def trace_bleed(casters: "mi.Scene", n_samples: int, radius: float, key: int, gb: dict, pixels: np.ndarray,
-                colour: np.ndarray, depth: np.ndarray, hidden, projection, depth_plane) -> np.ndarray:
+                colour: np.ndarray, depth: np.ndarray, hidden, projection, depth_plane, lights=()) -> np.ndarray:
     """Gathered light (P, 3) float32 from the object at the candidate ``pixels``.
 
     ``colour`` (H, W, 3) the object's straight linear colour, ``depth`` (H, W) its view depth (+inf
-    where there is none), ``hidden`` (3,) the colour of points the camera does not see,
+    where there is none), ``hidden`` the colour of points the camera does not see: (3,), or
+    ((3,) unlit, (3,) lit) with ``lights`` (the shot's LightModels): a hidden point whose normal
+    faces one of them takes the lit colour (its own shadowing is not traced),
     ``projection`` :func:`.mirror_lights.camera_projection`, ``depth_plane`` ((a0, a1, a2), b) with
     view depth = a·p + b (None: the distance along the ray is not a view depth — every hit counts
     as hidden).
@@ -45,7 +48,10 @@ def trace_bleed(casters: "mi.Scene", n_samples: int, radius: float, key: int, gb
         raise RendererParameterError(f"bleed: 'colour' must be ({height}, {width}, 3) and 'depth' ({height}, {width})")
     img = mi.Float(colour.ravel())
     zbuf = mi.Float(np.ascontiguousarray(depth, dtype=np.float32).ravel())
-    hidden = mi.Color3f(*[float(v) for v in np.asarray(hidden, np.float64).reshape(3)])
+    hidden = np.asarray(hidden, np.float64).reshape(-1, 3)
+    hidden_unlit = mi.Color3f(*[float(v) for v in hidden[0]])
+    hidden_lit = mi.Color3f(*[float(v) for v in hidden[-1]])
+    lights = list(lights) if len(hidden) > 1 else []
 
     rays = ReceiverRays(gb, pixels, key, n_samples, radius)
     rng = rays.rng
@@ -67,7 +73,15 @@ def trace_bleed(casters: "mi.Scene", n_samples: int, radius: float, key: int, gb
         else:
             seen = mi.Bool(False)
             light = mi.Color3f(0.0)
-        return k + 1, rng, acc + dr.select(seen, light, dr.select(hit, hidden, 0.0))
+        far_side = hidden_unlit
+        if lights:
+            si = pi.compute_surface_interaction(ray, mi.RayFlags.ShadingFrame, hit & ~seen)
+            n = dr.select(dr.dot(si.sh_frame.n, ray.d) > 0, -si.sh_frame.n, si.sh_frame.n)
+            facing = mi.Bool(False)
+            for model in lights:
+                facing |= dr.dot(n, model.toward(x)) > 0
+            far_side = dr.select(facing, hidden_lit, hidden_unlit)
+        return k + 1, rng, acc + dr.select(seen, light, dr.select(hit, far_side, 0.0))
 
     _, _, acc = dr.while_loop((mi.UInt32(0), rng, dr.zeros(mi.Color3f, len(pixels))),
                               lambda k, *_: k < n_samples, body,

@@ -243,8 +243,8 @@ class FrameRenderer:
     def bleed(self, frame: "FramePasses", colour: np.ndarray, depth: np.ndarray, hidden) -> np.ndarray | None:
         """Pass 6 (:mod:`.bleed_pass`, beyond the book): the light (H, W, 3) the object sends to
         the ambient receivers near it, from its straight linear ``colour`` (H, W, 3) and view
-        ``depth`` (H, W) as the compositor shaded them, ``hidden`` (3,) for the points the camera
-        does not see. None when nothing can receive it (no casters, no ambient samples)."""
+        ``depth`` (H, W) as the compositor shaded them, ``hidden`` for the points the camera does
+        not see: (3,), or (unlit, lit) colours (2, 3) chosen by whether the point faces a light. None when nothing can receive it (no casters, no ambient samples)."""
         t0 = time.perf_counter()
         s = self.settings
         geo, radius, stats = frame.geo, frame.ao_radius, frame.stats
@@ -261,7 +261,8 @@ class FrameRenderer:
             if len(sel):
                 out[sel] = trace_bleed(geo.scene_casters, n_rays, radius,
                                        stream_key(s.seed, frame.frame_seed, PASS_BLEED), self.gbuffer.dr(), sel,
-                                       colour, depth, hidden, self.projection, view_depth_plane(self.camera))
+                                       colour, depth, hidden, self.projection, view_depth_plane(self.camera),
+                                       self.lights.models)
             out = out.reshape(h, w, 3)
         stats["bleed_pixels"] = int(len(sel))
         self._stat(stats, "bleed", time.perf_counter() - t0, n_rays * len(sel))

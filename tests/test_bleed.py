@@ -68,9 +68,10 @@ def test_hidden_colour_prefers_the_unlit_visible_pixels():
     c = np.float32([[[1, 0, 0], [0, 1, 0], [0, 0, 1]]])
     alpha = np.float32([[1, 1, 0]])
     t = np.float32([[[1, 0, 0]]])
-    np.testing.assert_allclose(hidden_colour(c, alpha, t), [0, 1, 0])
-    np.testing.assert_allclose(hidden_colour(c, alpha), [0.5, 0.5, 0])
-    assert hidden_colour(c, np.zeros((1, 3))).tolist() == [0, 0, 0]
+    np.testing.assert_allclose(hidden_colour(c, alpha, t), [[0, 1, 0], [1, 0, 0]])  # unlit, lit
+    np.testing.assert_allclose(hidden_colour(c, alpha), [[0.5, 0.5, 0]] * 2)
+    np.testing.assert_allclose(hidden_colour(c, alpha, np.zeros((1, 1, 3))), [[0.5, 0.5, 0], [0.5, 0.5, 0]])
+    assert hidden_colour(c, np.zeros((1, 3))).tolist() == [[0, 0, 0]] * 2
 
 
 def test_a_receiver_under_a_uniform_sphere_gathers_its_colour_times_the_form_factor():

@@ -76,19 +76,23 @@ def bleed_light(plate_linear: NDArray, gbuffer: GBuffer, gathered: NDArray, ligh
     return out
 
 
-#: a visible object pixel counts as unlit when the sum of its lights' illumination t_i is below this
+#: a visible object pixel counts as unlit when the sum of its lights' illumination t_i is below
+#: UNLIT, as lit when it is at least LIT
 UNLIT = 0.05
+LIT = 0.5
 
 
 def hidden_colour(colour_linear: NDArray, alpha: NDArray, objlight: NDArray | None = None) -> NDArray[np.float64]:
-    """(3,) the colour the bleed pass gives object points the camera does not see: the mean of the
-    object's visible (α > 0.5, finite) straight linear colour where no light reaches it (Σ t_i <
-    :data:`UNLIT`, ``objlight`` (n, H, W)) — the side a real surface in the object's shadow
-    faces — else of all its visible pixels; 0 without any."""
+    """The colours the bleed pass gives object points the camera does not see, (2, 3): unlit — the
+    mean of the object's visible (α > 0.5, finite) straight linear colour where no light reaches
+    it (Σ t_i < :data:`UNLIT`, ``objlight`` (n, H, W)), the side a real surface in the object's
+    shadow faces — and lit, the mean where Σ t_i ≥ :data:`LIT` (for far sides turned to a light).
+    Where the object has no such pixels, the mean of all its visible pixels; 0 without any."""
     c = np.asarray(colour_linear, np.float64)
     vis = (np.asarray(alpha) > 0.5) & np.all(np.isfinite(c), axis=-1)
-    if objlight is not None and np.asarray(objlight).shape[0]:
-        dark = vis & (np.asarray(objlight, np.float64).sum(axis=0) < UNLIT)
-        if dark.any():
-            return c[dark].mean(axis=0)
-    return c[vis].mean(axis=0) if vis.any() else np.zeros(3)
+    every = c[vis].mean(axis=0) if vis.any() else np.zeros(3)
+    if objlight is None or not np.asarray(objlight).shape[0]:
+        return np.stack([every, every])
+    t = np.asarray(objlight, np.float64).sum(axis=0)
+    dark, lit = vis & (t < UNLIT), vis & (t >= LIT)
+    return np.stack([c[dark].mean(axis=0) if dark.any() else every, c[lit].mean(axis=0) if lit.any() else every])
