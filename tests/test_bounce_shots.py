@@ -20,8 +20,12 @@ from qcusd.imageio import read_image
 from qcusd.imageops import box_mean, dilate, erode
 
 LUM = np.array([0.2126, 0.7152, 0.0722])
-# measured (README of each shot): ground_bounce +1.5 dB, bleed_wall +6.7 dB over paste
-MIN_GAIN = {"ground_bounce": 0.5, "bleed_wall": 5.0}
+# measured (README "Example shots", 4 spp): ground_bounce +7.8 dB, bleed_wall +10.8 dB over paste
+# (+1.5 and +6.7 dB before bounce light and bleeding)
+MIN_GAIN = {"ground_bounce": 5.0, "bleed_wall": 7.5}
+# each shot against the same render with the light between the real scene and the object off
+# (qc:render:bounce = false): measured ground_bounce 20.98 → 27.70, bleed_wall 28.88 → 33.34 dB
+MIN_EFFECT_GAIN = {"ground_bounce": 4.0, "bleed_wall": 3.0}
 
 
 def folder(name):
@@ -57,6 +61,27 @@ def test_beats_paste_and_the_budget_covers_the_changed_region(rendered):
     assert r.part("reflection").pixels == 0                       # no mirrors or glass
     assert r.part("object").pixels > 1000 and r.part("shadow").pixels > 500
     assert sum(p.share["composite"] for p in r.parts) == pytest.approx(1.0)
+
+
+def test_bounce_light_and_bleeding_bring_the_shot_closer_to_the_truth(tmp_path, rendered):
+    import shutil
+
+    from pxr import Usd, UsdRender
+
+    from qcusd import schema as qc
+
+    name, on = rendered
+    copy = tmp_path / name
+    shutil.copytree(folder(name), copy)
+    stage = Usd.Stage.Open(str(copy / "shot.usda"))
+    settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
+    prim = settings[0] if settings else UsdRender.Settings.Define(stage, "/Render/Settings").GetPrim()
+    qc.RenderSettingsAPI.Apply(prim).CreateBounceAttr(False)
+    stage.Save()
+    assert main(["render", str(copy / "shot.usda"), "-o", str(copy / "out"), "-q"]) == 0
+    off = evaluate(read_image(str(copy / "out" / f"{name}.0001.png"), channels=3), image(name, "truth.png"),
+                   image(name, "plate.png"), mask(name, "truth_object_mask.png")).row("composite").psnr_changed
+    assert on.row("composite").psnr_changed >= off + MIN_EFFECT_GAIN[name], (off, on.rows)
 
 
 def test_ground_bounce_truth_shows_the_floors_bounce_and_the_sunward_side():
