@@ -388,6 +388,8 @@ class SecondaryHits:
     # (n, H, W) — the object's new shadows seen in the mirror / through the glass
     background_fraction: np.ndarray | None = None
     background_visibility: np.ndarray | None = None
+    #: (H, W, 3) light gathered from the real scene at the hit (bounce.RGB), None: none gathered
+    bounce: np.ndarray | None = None
 
 
 @dataclass

@@ -221,8 +221,8 @@ class FrameRenderer:
             bounce_cfg = (bounce.image, bounce.ground, self.projection)
         args = (frame.geo, frame.shape_range, frame.ao_radius, frame.frame_seed, stats)
         obj = self._object(*args, shape_ray=frame.shape_ray, bounce=bounce_cfg)
-        refl = self._secondary("reflection", PASS_REFLECT, *args, shape_ray=frame.shape_ray)
-        refr = self._secondary("refraction", PASS_REFRACT, *args, shape_ray=frame.shape_ray)
+        refl = self._secondary("reflection", PASS_REFLECT, *args, shape_ray=frame.shape_ray, bounce=bounce_cfg)
+        refr = self._secondary("refraction", PASS_REFRACT, *args, shape_ray=frame.shape_ray, bounce=bounce_cfg)
 
         total = time.perf_counter() - frame.started
         stats["total_seconds"] = total
@@ -333,12 +333,12 @@ class FrameRenderer:
         return out
 
     def _secondary(self, kind: str, pass_id: int, geo: FrameGeometry, shape_range: np.ndarray,
-                   ao_radius: float, frame_seed: int, stats: dict, *, shape_ray=None):
+                   ao_radius: float, frame_seed: int, stats: dict, *, shape_ray=None, bounce=None):
         t0 = time.perf_counter()
         s = self.settings
         hits, st = None, {"pixels": 0, "rays": 0}
         if geo.scene_all is not None:
-            self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius, shape_ray)
+            self.integrator.set_frame(geo.scene_casters, geo.shape_material, shape_range, ao_radius, shape_ray, bounce)
             hits, st = self.secondary.trace(kind, self.integrator, geo.scene_all, self.proxy.scene, geo.bounds_all,
                                             s.spp, stream_key(s.seed, frame_seed, pass_id), self.lights.count)
         stats[f"{kind}_pixels"] = st["pixels"]

@@ -206,6 +206,7 @@ class SecondaryPass:
         material = np.full(size, -1, np.int32)
         objlight = np.zeros((n_lights, size), np.float32)
         obj_a = np.zeros(size, np.float32)
+        gathered = np.zeros((size, 3), np.float32) if getattr(integrator, "bounce", None) is not None else None
         bg_frac = np.zeros(size, np.float32)
         bg_vis = np.ones((n_lights, size), np.float32)
         per_chunk = max(1, MAX_LANES // spp)
@@ -236,6 +237,8 @@ class SecondaryPass:
                 alpha[sub] = res["alpha"] if lw is None else self._per_transmit(sub, res["alpha"])
                 material[sub] = res["material"]
                 obj_a[sub] = res["objlight_a"]
+                if gathered is not None:
+                    gathered[sub] = res["bounce"]
                 for i in range(n_lights):
                     objlight[i, sub] = res["objlight"][i]
                 self._store_background(sub, spp, bg_hit, vis, bg_frac, bg_vis, lw)
@@ -254,7 +257,8 @@ class SecondaryPass:
         hits = SecondaryHits(alpha=alpha.reshape(h, w), material=material.reshape(h, w),
                              objlight=objlight.reshape(n_lights, h, w), objlight_a=obj_a.reshape(h, w),
                              background_fraction=bg_frac.reshape(h, w),
-                             background_visibility=bg_vis.reshape(n_lights, h, w))
+                             background_visibility=bg_vis.reshape(n_lights, h, w),
+                             bounce=None if gathered is None else gathered.reshape(h, w, 3))
         return hits, stats
 
     def _per_transmit(self, sub: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -29,15 +29,15 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, RealRadiance, ShadowModelSpec
+from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, RealRadiance, Receives, ShadowModelSpec
 
 from qcusd.imageops import surface_mean
 
-from .encoding import srgb_to_linear
+from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 
 __all__ = ["GROUND_COSINE", "FILTER_RADIUS", "DEPTH_TOLERANCE", "real_radiance", "ground_normal", "lit_colors",
-           "filter_bounce", "bounce_color"]
+           "filter_bounce", "bounce_color", "add_light"]
 
 #: a proxy pixel is ground-like (its radiance stands for the unseen ground) when its normal is
 #: within acos(0.9) ≈ 26° of the ground normal n_G
@@ -74,7 +74,15 @@ def real_radiance(shadowed_linear: NDArray[np.float32], gbuffer: GBuffer,
         facing = np.einsum("hwc,c->hw", normal, ground_normal(lights))
         length = np.linalg.norm(normal, axis=-1)
         ground = (pid >= 0) & (facing >= GROUND_COSINE * length)
-    pick = ground if ground.any() else pid >= 0
+    # mirrors and glass show what lies in the camera's reflected/refracted direction, not the light
+    # they send a diffuse object elsewhere: their pixels take the mean of the other proxy pixels
+    specular = gbuffer.receives_mask(Receives.REFLECTION) | gbuffer.receives_mask(Receives.REFRACTION)
+    specular &= pid >= 0
+    diffuse = (pid >= 0) & ~specular
+    ground &= ~specular
+    if specular.any() and diffuse.any():
+        img[specular] = img[diffuse].mean(axis=0, dtype=np.float64).astype(np.float32)
+    pick = ground if ground.any() else diffuse
     mean = img[pick].mean(axis=0, dtype=np.float64) if pick.any() else np.zeros(3)
     return RealRadiance(img, mean.astype(np.float64))
 
@@ -132,3 +140,15 @@ def bounce_color(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: S
     scale = np.concatenate([rho * gain[:, None], np.zeros((1, 3))]).astype(np.float32)  # −1 → the zero row
     index = np.where((mat >= 0) & (mat < len(materials)), mat, len(materials))
     return (scale[index] * bounce).astype(np.float32)
+
+
+def add_light(rgb: NDArray, added: NDArray, linear: bool) -> NDArray[np.float32]:
+    """``rgb`` (…, 3, in the working space) plus linear light ``added``, only where something is
+    added: light adds in linear light, so an encoded colour is decoded, added to and re-encoded."""
+    lit = np.any(np.asarray(added) != 0, axis=-1)
+    out = np.array(rgb, dtype=np.float32)
+    if linear:
+        out[lit] = out[lit] + added[lit]
+    else:
+        out[lit] = linear_to_srgb(srgb_to_linear(out[lit]) + added[lit])
+    return out

@@ -39,7 +39,7 @@ from qcusd.algebra import canonical, color_point, composite
 from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, ReceiverPasses, ShadowModelSpec
 
 from .bleed import bleed_light
-from .bounce import bounce_color, filter_bounce
+from .bounce import add_light, bounce_color, filter_bounce
 from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 from .object_shading import object_color
@@ -112,18 +112,6 @@ def _encode_point(c: NDArray[np.float32]) -> NDArray[np.float32]:
     return color_point(linear_to_srgb(straight), alpha).astype(np.float32, copy=False)
 
 
-def _add_linear(rgb: NDArray[np.float32], added: NDArray[np.float32], linear: bool) -> NDArray[np.float32]:
-    """``rgb`` (working space) plus linear light ``added``, only where something is added (light adds
-    in linear light: an encoded colour is decoded, added to and re-encoded)."""
-    lit = np.any(added != 0, axis=-1)
-    out = np.array(rgb, dtype=np.float32)
-    if linear:
-        out[lit] = out[lit] + added[lit]
-    else:
-        out[lit] = linear_to_srgb(srgb_to_linear(out[lit]) + added[lit])
-    return out
-
-
 def _object_rgb(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
                 color_space: str) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32] | None]:
     """The object's straight colour in the working space (materials and models already decoded for
@@ -136,7 +124,7 @@ def _object_rgb(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Se
         filtered = filter_bounce(aovs.bounce, aovs.obj_alpha, aovs.obj_depth, aovs.obj_material)
         added = bounce_color(dataclasses.replace(aovs, bounce=filtered), materials, shadow_models,
                              decode=color_space != "linear")
-        rgb = _add_linear(rgb, added, color_space == "linear")
+        rgb = add_light(rgb, added, color_space == "linear")
     return rgb, alpha, filtered
 
 
@@ -217,8 +205,9 @@ def composite_frame(
         bled = bleed_light(plate, gbuffer, bleed, lights,
                            shadow_models if linear else [decode_shadow_model(m) for m in shadow_models], proxies,
                            decode=not linear)
-        shadowed = _add_linear(shadowed, bled, linear)
-    mixed, refl, refr = apply_reflections(shadowed, gbuffer, aovs, materials, shadow_models, proxies)
+        shadowed = add_light(shadowed, bled, linear)
+    mixed, refl, refr = apply_reflections(shadowed, gbuffer, aovs, materials, shadow_models, proxies,
+                                          linear=color_space == "linear")
     rgb, alpha, bounce = _object_rgb(aovs, materials, shadow_models, color_space)
     if alpha.shape != shadowed.shape[:2]:
         raise CompositeInputError(f"the object's AOVs have shape {alpha.shape}, the plate {shadowed.shape[:2]}")

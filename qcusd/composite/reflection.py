@@ -54,6 +54,7 @@ from qcusd.algebra import color_point
 from qcusd.values import AOVs, GBuffer, MaterialSpec, ProxySpec, Receives, SecondaryHits, ShadowModelSpec
 
 from .errors import CompositeInputError
+from .bounce import add_light, bounce_color
 from .object_shading import object_color
 
 __all__ = [
@@ -130,12 +131,18 @@ def fresnel_mix(c, refl=None, refr=None, f=None):
 
 
 def shade_hits(aovs: AOVs, hits: SecondaryHits, materials: Sequence[MaterialSpec],
-               shadow_models: Sequence[ShadowModelSpec]) -> NDArray[np.float32]:
+               shadow_models: Sequence[ShadowModelSpec], *, linear: bool = True) -> NDArray[np.float32]:
     """The object at the secondary hits shaded by its Barycentric material (the functions of
-    :mod:`.object_shading`): premultiplied (H, W, 4)."""
+    :mod:`.object_shading`) plus the light it gathers there from the real scene (when the hits
+    carry it, :mod:`.bounce`; ``linear``: the working space is linear, else sRGB-encoded):
+    premultiplied (H, W, 4)."""
     view = dataclasses.replace(aovs, obj_alpha=hits.alpha, obj_material=hits.material,
-                               objlight=hits.objlight, objlight_a=hits.objlight_a)
+                               objlight=hits.objlight, objlight_a=hits.objlight_a,
+                               bounce=getattr(hits, "bounce", None))
     rgb, alpha = object_color(view, materials, shadow_models)
+    added = bounce_color(view, materials, shadow_models, decode=not linear)
+    if added is not None:
+        rgb = add_light(rgb, added, linear)
     return color_point(rgb, alpha).astype(np.float32, copy=False)
 
 
@@ -209,15 +216,17 @@ def _background_factor(c: np.ndarray, hits: SecondaryHits | None, gbuffer: GBuff
 
 def apply_reflections(plate: NDArray[np.float32], gbuffer: GBuffer, aovs: AOVs,
                       materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
-                      proxies: Sequence[ProxySpec]) -> tuple[NDArray[np.float32], np.ndarray | None, np.ndarray | None]:
+                      proxies: Sequence[ProxySpec], *, linear: bool = True
+                      ) -> tuple[NDArray[np.float32], np.ndarray | None, np.ndarray | None]:
     """The plate (H, W, 3) with the object's new reflections and refractions mixed in, and the
-    shaded refl / refr images (H, W, 4, premultiplied; None where the renderer traced nothing)."""
+    shaded refl / refr images (H, W, 4, premultiplied; None where the renderer traced nothing);
+    ``linear``: the working space is linear light (else the plate's sRGB encoding)."""
     plate = np.asarray(plate, np.float32)
     refl = refr = None
     if aovs.refl_hits is not None:
-        refl = shade_hits(aovs, aovs.refl_hits, materials, shadow_models)
+        refl = shade_hits(aovs, aovs.refl_hits, materials, shadow_models, linear=linear)
     if aovs.refr_hits is not None:
-        refr = shade_hits(aovs, aovs.refr_hits, materials, shadow_models)
+        refr = shade_hits(aovs, aovs.refr_hits, materials, shadow_models, linear=linear)
     if refl is None and refr is None:
         return plate, None, None
     for img in (refl, refr):
