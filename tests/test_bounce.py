@@ -111,7 +111,10 @@ def _gbuffer(h=4, w=5):
     normal[:, -1] = (1.0, 0.0, 0.0)  # a wall column
     pid = np.zeros((h, w), np.int32)
     pid[0, 0] = -1
-    return types.SimpleNamespace(shape=(h, w), proxy_id=pid, normal=normal)
+    mirror = np.zeros((h, w), bool)
+    mirror[3, 0] = True  # a mirror pixel
+    return types.SimpleNamespace(shape=(h, w), proxy_id=pid, normal=normal,
+                                 receives_mask=lambda bit: mirror if bit == Receives.REFLECTION else ~mirror & False)
 
 
 def test_real_radiance_takes_the_unseen_ground_from_ground_facing_proxy_pixels():
@@ -121,8 +124,13 @@ def test_real_radiance_takes_the_unseen_ground_from_ground_facing_proxy_pixels()
     img[:, -1] = 9.0  # the wall does not count
     img[0, 0] = 7.0  # no proxy there
     img[1, 1] = np.nan  # a non-finite pixel counts as black
+    img[3, 0] = 5.0  # the mirror shows the camera's reflected view
     r = real_radiance(img, gb, [LightSpec("/Sky", "dome", ground_normal=np.array([0.0, 2.0, 0.0]))])
-    n = 4 * 4 - 1
+    # the mirror pixel takes the mean of the other proxy pixels (walls included)
+    others = [(y, x) for y in range(4) for x in range(5) if (y, x) not in ((0, 0), (3, 0))]
+    expect = np.mean([np.nan_to_num(img[p], nan=0.0) for p in others], axis=0)
+    np.testing.assert_allclose(r.image[3, 0], expect, rtol=1e-5)
+    n = 4 * 4 - 2  # ground pixels: not the empty one, not the mirror; the NaN one counts as black
     np.testing.assert_allclose(r.ground, np.array([0.5, 0.25, 0.125]) * (n - 1) / n, rtol=1e-6)
     assert r.image[1, 1].tolist() == [0, 0, 0]
     assert r.image.dtype == np.float32
