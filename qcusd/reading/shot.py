@@ -1,0 +1,144 @@
+"""The shot as read: :class:`Shot` (every per-kind value, the frame range and every problem),
+and :func:`read_stage`, which reads a stage at one time through the per-kind modules in a fixed
+order (so problems are listed in the same order every time).
+
+``read_shot(path)`` opens the stage (:mod:`qcusd.reading.layers`) and returns a Shot with every
+problem found on the way (``Shot.problems``); ``open_shot`` does the same but raises
+:class:`~qcusd.exceptions.ShotError` on the first problem, for the commands that render.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+from .. import schema as qc
+from ..frames import FrameRange, frame_label
+from ..limits import MAX_PRIMS
+from ..problems import Problems
+from ..values import Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderSettings, ShadowModelSpec
+from .camera import read_camera
+from .context import ReadContext
+from .layers import open_stage
+from .lights import read_lights
+from .metadata import check_stage_metadata, read_frames
+from .objects import CGObject, read_meshes, read_objects
+from .plate import Plate, read_plate_prim
+from .proxies import read_proxies
+from .settings import read_settings
+from .shadow_models import note_unused_lights, read_shadow_model
+from .validation import check_properties
+
+from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
+
+
+@dataclass
+class Shot:
+    """Everything a frame needs, read from one stage; the stage itself stays with the shot for
+    time-dependent reads (``cg_meshes(time)``)."""
+
+    path: str
+    name: str
+    plate: Plate | None
+    camera: Camera | None
+    proxies: list[ProxySpec]
+    lights: list[LightSpec]
+    shadow_models: list[ShadowModelSpec]
+    materials: list[MaterialSpec]
+    objects: list[CGObject]
+    settings: RenderSettings
+    frames: FrameRange
+    problems: Problems
+    stage: Usd.Stage | None = field(default=None, repr=False)
+    material_of_mesh: dict[str, int] = field(default_factory=dict)
+    #: prims of the camera, proxies and lights whose transform or attributes are time-sampled
+    animated: list[str] = field(default_factory=list)
+    #: the time code the camera, proxies, lights, shadow models and materials were read at
+    time: float = 1.0
+    #: the properties the first read found of the wrong type or outside their domain (it checks
+    #: every time sample once per shot; a read at another time reuses this instead)
+    checked: frozenset | None = field(default=None, repr=False)
+
+    def read_at(self, time: float) -> "Shot":
+        """The shot read at ``time`` with every problem collected (``qcusd check``); the shot
+        itself when nothing is animated."""
+        if not self.animated or float(time) == self.time or self.stage is None:
+            return self
+        return read_stage(self.stage, self.path, time=float(time), checked=self.checked)
+
+    def at(self, time: float) -> "Shot":
+        """The shot with its camera, proxies and lights (and everything else) read at ``time``;
+        the shot itself when none of them is animated. Raises ShotError on the first problem at
+        that time (a NaN transform on one frame, a missing mask of a sequence)."""
+        shot = self.read_at(time)
+        if shot is not self:
+            shot.problems.raise_first(f"at frame {float(time):g}")
+        return shot
+
+    @property
+    def indexed_lights(self) -> list[LightSpec]:
+        """Lights that cast distinct shadows (L0…Ln−1), in index order."""
+        return sorted((l for l in self.lights if l.kind != "dome" and l.index >= 0), key=lambda l: l.index)
+
+    @property
+    def dome(self) -> LightSpec | None:
+        return next((l for l in self.lights if l.kind == "dome"), None)
+
+    def time_code(self, time: float) -> Usd.TimeCode:
+        # Always a numeric time code: it returns held/interpolated time samples and, where an
+        # attribute has none, its default (Usd.TimeCode.Default() would ignore time samples).
+        return Usd.TimeCode(time)
+
+    def cg_meshes(self, time: float) -> list[CGMesh]:
+        """The CG object's triangulated world-space meshes at ``time`` (visible ones only)."""
+        return read_meshes(self.stage, self.objects, self.material_of_mesh, time)
+
+    def frame_name(self, time: float) -> str:
+        return f"{self.name}.{frame_label(time)}"
+
+
+def open_shot(path: str) -> Shot:
+    """Read a shot and raise ShotError naming the first problem, if there is any."""
+    shot = read_shot(path)
+    shot.problems.raise_first()
+    return shot
+
+
+def read_shot(path: str) -> Shot:
+    """Read a shot, collecting every problem instead of stopping at the first."""
+    return read_stage(open_stage(path), path)
+
+
+def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checked: frozenset | None = None) -> Shot:
+    """The shot on ``stage`` (``path``: its file, for messages and its name) read at ``time``
+    (default: its first frame). ``checked``: what a first read found (see ``Shot.checked``);
+    without it every property is validated, at every time sample."""
+    problems = Problems()
+    ctx = ReadContext(stage, path, read_frames(stage, path, problems), problems, time=time, checked=checked)
+    prims = []
+    for p in ctx.stage.Traverse():
+        prims.append(p)
+        if len(prims) > MAX_PRIMS:
+            ctx.problems.add(ctx.path, None, f"more than {MAX_PRIMS} prims (expected a shot of at most "
+                                             f"{MAX_PRIMS}: plate, camera, proxies, lights and CG objects)")
+            prims = prims[:0]
+            break
+    if ctx.checked is None:  # time-independent (every sample): once per shot, not per frame
+        check_stage_metadata(ctx)
+        check_properties(ctx, prims)
+    plate = read_plate_prim(ctx, prims)
+    camera = read_camera(ctx, plate)
+    shadow_model_prims = [p for p in prims if qc.ShadowModel(p)]
+    sm_index = {str(p.GetPath()): i for i, p in enumerate(shadow_model_prims)}
+    lights = read_lights(ctx, prims)
+    shadow_models = [read_shadow_model(ctx, p, lights) for p in shadow_model_prims]
+    note_unused_lights(ctx, lights, shadow_models)
+    proxies = read_proxies(ctx, prims, camera, sm_index)
+    materials, objects, mat_of_mesh = read_objects(ctx, prims, sm_index)
+    settings = read_settings(ctx, prims)
+    name = os.path.splitext(os.path.basename(ctx.path))[0]
+    if name == "shot":  # shots/<name>/shot.usda -> <name>
+        name = os.path.basename(os.path.dirname(os.path.abspath(ctx.path))) or name
+    return Shot(ctx.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
+                settings, ctx.frames, ctx.problems, ctx.stage, mat_of_mesh, ctx.animated, ctx.time,
+                frozenset(ctx.bad_attrs))
