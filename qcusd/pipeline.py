@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import QcusdError, RenderError
+from .exceptions import QcusdError
 from .output import write_frame  # noqa: F401  (moved to qcusd.output; benchmarks/render_frame.py imports it here)
-from .shot import Shot
+from .shot import Frame, Shot
 from .values import AOVs, GBuffer, ProxyMesh, Receives
 from .vocabulary import ILLUMINATION_FORM_RAY
 
@@ -124,52 +124,54 @@ class ShotContext:
             self.current = shot
         return shot
 
+    def frame_at(self, time: float) -> Frame:
+        """The frame at ``time`` as one plain value (:class:`~qcusd.reading.Frame`: plate pixels,
+        CG meshes, no Usd.Stage), with the static part rebuilt where it changed."""
+        return self.shot_at(time).frame(time)
+
     def render(self, time: float) -> FrameResult:
         from .composite import composite_frame, hidden_colour, object_linear, real_radiance, relit_plate_linear
 
         t0 = _time.perf_counter()
         builds = self.builds
-        shot = self.shot_at(time)
+        frame = self.frame_at(time)
         rebuilt = self.builds > builds
-        plate = shot.plate.pixels(time)
-        meshes = shot.cg_meshes(time)
-        for m in meshes:
-            if not np.all(np.isfinite(m.points)):
-                raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
+        plate = frame.pixels
+        meshes = frame.meshes
         t1 = _time.perf_counter()
         # the frame's own materials (their ranges may be time-sampled)
-        passes = self.renderer.begin(meshes, [m.illumination_range for m in shot.materials], frame_seed(time),
-                                     ambient_ranges=[m.ambient_range for m in shot.materials],
-                                     ray_forms=[m.illumination_form == ILLUMINATION_FORM_RAY for m in shot.materials])
-        if shot.plate.caustic_free_path:  # Ch. 17: the CG object's shadow removes existing caustics
+        passes = self.renderer.begin(meshes, [m.illumination_range for m in frame.materials], frame_seed(time),
+                                     ambient_ranges=[m.ambient_range for m in frame.materials],
+                                     ray_forms=[m.illumination_form == ILLUMINATION_FORM_RAY for m in frame.materials])
+        if frame.plate.caustic_free_path:  # Ch. 17: the CG object's shadow removes existing caustics
             from .composite.caustics import apply_caustics
             from .imageio import read_image
 
             from .composite.shadows import pixel_visibility
 
-            i = shot.plate.caustic_light_index
+            i = frame.plate.caustic_light_index
             vis = (pixel_visibility(self.gbuffer, passes.receivers, i) if 0 <= i < passes.receivers.shadow.shape[0]
                    else np.ones(plate.shape[:2], np.float32))
-            plate = apply_caustics(plate, read_image(shot.plate.caustic_free_path, channels=3), vis)
+            plate = apply_caustics(plate, read_image(frame.plate.caustic_free_path, channels=3), vis)
         bounce = None
         light_between = self.settings.bounce
-        if light_between and any(m.bounce_gain > 0 for m in shot.materials):  # the object gathers the re-lit plate
-            bounce = real_radiance(relit_plate_linear(plate, self.gbuffer, passes.receivers, shot.lights,
-                                                      shot.shadow_models, shot.proxies,
-                                                      color_space=shot.plate.color_space),
-                                   self.gbuffer, shot.lights)
+        if light_between and any(m.bounce_gain > 0 for m in frame.materials):  # the object gathers the re-lit plate
+            bounce = real_radiance(relit_plate_linear(plate, self.gbuffer, passes.receivers, frame.lights,
+                                                      frame.shadow_models, frame.proxies,
+                                                      color_space=frame.plate.color_space),
+                                   self.gbuffer, frame.lights)
         aovs = self.renderer.finish(passes, bounce)
         # the light the shaded object sends to the real scene around it (beyond the book)
-        colour, alpha = object_linear(aovs, shot.materials, shot.shadow_models, color_space=shot.plate.color_space)
+        colour, alpha = object_linear(aovs, frame.materials, frame.shadow_models, color_space=frame.plate.color_space)
         bleed = self.renderer.bleed(passes, colour, np.where(alpha > 0, aovs.obj_depth, np.inf),
                                     hidden_colour(colour, alpha, aovs.objlight)) if light_between else None
         t2 = _time.perf_counter()
-        result = composite_frame(plate, self.gbuffer, aovs, shot.lights, shot.shadow_models, shot.materials,
-                                 shot.proxies, color_space=shot.plate.color_space, bleed=bleed)
+        result = composite_frame(plate, self.gbuffer, aovs, frame.lights, frame.shadow_models, frame.materials,
+                                 frame.proxies, color_space=frame.plate.color_space, bleed=bleed)
         t3 = _time.perf_counter()
         seconds = {"read": t1 - t0, "render": t2 - t1, "composite": t3 - t2}
         if rebuilt:  # an animated camera, proxy or light moved: the read includes the rebuild
             seconds["rebuild"] = sum(self.static_seconds.values())
-        secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in shot.proxies)
+        secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in frame.proxies)
         return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary, result.refl, result.refr,
                            result.bleed, result.bounce)

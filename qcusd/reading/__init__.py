@@ -13,6 +13,7 @@ range), :mod:`.layers` (opening the stage safely) and :mod:`.diagnostics` (USD's
 from .layers import open_stage
 from .objects import CGObject
 from .plate import Plate, read_plate
+from .frame import Frame
 from .shot import Shot, open_shot, read_shot, read_stage
 
-__all__ = ["CGObject", "Plate", "Shot", "open_shot", "open_stage", "read_plate", "read_shot", "read_stage"]
+__all__ = ["CGObject", "Frame", "Plate", "Shot", "open_shot", "open_stage", "read_plate", "read_shot", "read_stage"]

@@ -22,6 +22,16 @@ SPHERE_TYPES = ("SphereLight",)
 DOME_TYPES = ("DomeLight", "DomeLight_1")
 
 
+def indexed_lights(lights: list[LightSpec]) -> list[LightSpec]:
+    """The lights that cast distinct shadows (L0…Ln−1), in index order."""
+    return sorted((l for l in lights if l.kind != "dome" and l.index >= 0), key=lambda l: l.index)
+
+
+def dome_light(lights: list[LightSpec]) -> LightSpec | None:
+    """The hemispherical light (the first DomeLight with QcLightAPI), or None."""
+    return next((l for l in lights if l.kind == "dome"), None)
+
+
 def read_lights(ctx: ReadContext, prims) -> list[LightSpec]:
     """Every UsdLux light of a kind qcusd reads; one without QcLightAPI is noted and ignored."""
     lights: list[LightSpec] = []
@@ -101,7 +111,7 @@ def read_lights(ctx: ReadContext, prims) -> list[LightSpec]:
                 spec.cone_angle = float(ctx.value(shaping.GetShapingConeAngleAttr(), 90.0))
                 spec.cone_softness = float(ctx.value(shaping.GetShapingConeSoftnessAttr(), 0.0))
         lights.append(spec)
-    indexed = sorted((l for l in lights if l.kind != "dome" and l.index >= 0), key=lambda l: l.index)
+    indexed = indexed_lights(lights)
     seen: dict[int, str] = {}
     for l in indexed:
         if l.index in seen:

@@ -12,15 +12,19 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .. import schema as qc
+from ..exceptions import RenderError
 from ..frames import FrameRange, frame_label
 from ..limits import MAX_PRIMS
 from ..problems import Problems
 from ..values import Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderSettings, ShadowModelSpec
 from .camera import read_camera
 from .context import ReadContext
+from .frame import Frame
 from .layers import open_stage
-from .lights import read_lights
+from .lights import dome_light, indexed_lights, read_lights
 from .metadata import check_stage_metadata, read_frames
 from .objects import CGObject, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
@@ -34,8 +38,9 @@ from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
 
 @dataclass
 class Shot:
-    """Everything a frame needs, read from one stage; the stage itself stays with the shot for
-    time-dependent reads (``cg_meshes(time)``)."""
+    """Everything a frame needs, read from one stage at ``time``; the stage itself stays with
+    the shot for time-dependent reads. :meth:`frame` gives one frame as a plain value (a
+    :class:`~qcusd.reading.frame.Frame`, no Usd.Stage inside) — what the pipeline renders."""
 
     path: str
     name: str
@@ -78,11 +83,12 @@ class Shot:
     @property
     def indexed_lights(self) -> list[LightSpec]:
         """Lights that cast distinct shadows (L0…Ln−1), in index order."""
-        return sorted((l for l in self.lights if l.kind != "dome" and l.index >= 0), key=lambda l: l.index)
+        return indexed_lights(self.lights)
 
     @property
     def dome(self) -> LightSpec | None:
-        return next((l for l in self.lights if l.kind == "dome"), None)
+        """The hemispherical light, or None."""
+        return dome_light(self.lights)
 
     def time_code(self, time: float) -> Usd.TimeCode:
         # Always a numeric time code: it returns held/interpolated time samples and, where an
@@ -93,7 +99,22 @@ class Shot:
         """The CG object's triangulated world-space meshes at ``time`` (visible ones only)."""
         return read_meshes(self.stage, self.objects, self.material_of_mesh, time)
 
+    def frame(self, time: float) -> Frame:
+        """The frame at ``time`` as one plain value (no Usd.Stage inside): the shot read at that
+        time (:meth:`at`: ShotError on its first problem), the plate decoded (ImageError), the
+        CG meshes read. A mesh with NaN/inf points at that time is a RenderError (the frame
+        fails; the others render)."""
+        shot = self.at(time)
+        pixels = shot.plate.pixels(time)
+        meshes = shot.cg_meshes(time)
+        for m in meshes:
+            if not np.all(np.isfinite(m.points)):
+                raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
+        return Frame(float(time), shot.plate, pixels, shot.camera, shot.proxies, shot.lights, shot.shadow_models,
+                     shot.materials, meshes, shot.settings, shot.animated)
+
     def frame_name(self, time: float) -> str:
+        """The frame's default output stem: ``<shot>.<frame>``."""
         return f"{self.name}.{frame_label(time)}"
 
 
