@@ -10,12 +10,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..values import Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderSettings, ShadowModelSpec
-from .lights import dome_light, indexed_lights
+from .lights import LightViews
 from .plate import Plate
 
 
 @dataclass
-class Frame:
+class Frame(LightViews):
     """The shot at ``time``: every value read (and checked) at that time, the plate decoded."""
 
     time: float
@@ -32,13 +32,3 @@ class Frame:
     settings: RenderSettings
     #: prims of the shot whose transform or attributes are time-sampled (``Shot.animated``)
     animated: list[str] = field(default_factory=list)
-
-    @property
-    def indexed_lights(self) -> list[LightSpec]:
-        """Lights that cast distinct shadows (L0…Ln−1), in index order."""
-        return indexed_lights(self.lights)
-
-    @property
-    def dome(self) -> LightSpec | None:
-        """The hemispherical light, or None."""
-        return dome_light(self.lights)

@@ -32,6 +32,22 @@ def dome_light(lights: list[LightSpec]) -> LightSpec | None:
     return next((l for l in lights if l.kind == "dome"), None)
 
 
+class LightViews:
+    """``indexed_lights`` and ``dome`` of a value with a ``lights`` list (Shot, Frame)."""
+
+    lights: list[LightSpec]
+
+    @property
+    def indexed_lights(self) -> list[LightSpec]:
+        """Lights that cast distinct shadows (L0…Ln−1), in index order."""
+        return indexed_lights(self.lights)
+
+    @property
+    def dome(self) -> LightSpec | None:
+        """The hemispherical light, or None."""
+        return dome_light(self.lights)
+
+
 def read_lights(ctx: ReadContext, prims) -> list[LightSpec]:
     """Every UsdLux light of a kind qcusd reads; one without QcLightAPI is noted and ignored."""
     lights: list[LightSpec] = []

@@ -24,7 +24,7 @@ from .camera import read_camera
 from .context import ReadContext
 from .frame import Frame
 from .layers import open_stage
-from .lights import dome_light, indexed_lights, read_lights
+from .lights import LightViews, read_lights
 from .metadata import check_stage_metadata, read_frames
 from .objects import CGObject, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
@@ -37,7 +37,7 @@ from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
 
 
 @dataclass
-class Shot:
+class Shot(LightViews):
     """Everything a frame needs, read from one stage at ``time``; the stage itself stays with
     the shot for time-dependent reads. :meth:`frame` gives one frame as a plain value (a
     :class:`~qcusd.reading.frame.Frame`, no Usd.Stage inside) — what the pipeline renders."""
@@ -79,16 +79,6 @@ class Shot:
         if shot is not self:
             shot.problems.raise_first(f"at frame {float(time):g}")
         return shot
-
-    @property
-    def indexed_lights(self) -> list[LightSpec]:
-        """Lights that cast distinct shadows (L0…Ln−1), in index order."""
-        return indexed_lights(self.lights)
-
-    @property
-    def dome(self) -> LightSpec | None:
-        """The hemispherical light, or None."""
-        return dome_light(self.lights)
 
     def time_code(self, time: float) -> Usd.TimeCode:
         # Always a numeric time code: it returns held/interpolated time samples and, where an
