@@ -364,6 +364,18 @@ class RenderSettings:
     bounce: bool = True
 
 
+@dataclass(frozen=True)
+class RenderProduct:
+    """The shot's UsdRender.Product (the first product of the QcRenderSettingsAPI settings, else
+    of any UsdRender.Settings), as qcusd.batch.naming uses it."""
+
+    path: str
+    #: ``productName`` (its default value) as a string; None when unset or empty
+    name: str | None = None
+    #: the non-empty ``sourceName`` of each RenderVar in ``orderedVars``, in order
+    sources: tuple[str, ...] = ()
+
+
 # --------------------------------------------------------------------------------------------
 # What the renderer produces
 # --------------------------------------------------------------------------------------------

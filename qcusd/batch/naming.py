@@ -18,53 +18,18 @@ from ..exceptions import QcusdError
 from ..shot import Plate, Shot
 
 
-def _product(shot: Shot):
-    from pxr import UsdRender
-
-    from .. import schema as qc
-
-    stage = shot.stage
-    if stage is None:
-        return None
-    settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
-    settings.sort(key=lambda p: not bool(qc.RenderSettingsAPI(p)))
-    for prim in settings:
-        for target in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets():
-            product = UsdRender.Product(stage.GetPrimAtPath(target))
-            if product:
-                return product
-    return None
-
-
 def product_problems(shot: Shot) -> list[str]:
     """Every RenderSettings' ``products`` target that is no UsdRender.Product, and every
     Product's ``orderedVars`` target that is no UsdRender.Var (a missing prim, or another kind):
-    the render would otherwise ignore what the shot asks for."""
-    from pxr import UsdRender
-
-    stage = shot.stage
-    out = []
-    if stage is None:
-        return out
-    for prim in stage.Traverse():
-        if prim.IsA(UsdRender.Settings):
-            rel, want, kind_name = UsdRender.Settings(prim).GetProductsRel(), UsdRender.Product, "UsdRender.Product"
-        elif prim.IsA(UsdRender.Product):
-            rel, want, kind_name = UsdRender.Product(prim).GetOrderedVarsRel(), UsdRender.Var, "UsdRender.Var"
-        else:
-            continue
-        for target in rel.GetForwardedTargets():
-            tp = stage.GetPrimAtPath(target)
-            if not tp or not tp.IsA(want):
-                kind = "does not exist" if not tp else f"is a {tp.GetTypeName() or 'typeless prim'}"
-                out.append(f"<{prim.GetPath()}>.{rel.GetName()}: target <{target}> {kind} (expected a {kind_name})")
-    return out
+    the render would otherwise ignore what the shot asks for (read by
+    :func:`qcusd.reading.settings.product_problems`)."""
+    return list(shot.product_problems)
 
 
 def product_where(shot: Shot) -> str:
     """``</Render/Product>.productName``: where a problem with the output names is, for messages."""
-    product = _product(shot)
-    return f"<{product.GetPath()}>.productName" if product else f"{shot.path}: output name"
+    product = shot.product
+    return f"<{product.path}>.productName" if product else f"{shot.path}: output name"
 
 
 def output_stems(shot: Shot, out_dir: str, times, *, allow_absolute: bool = False) -> dict[float, str]:
@@ -98,11 +63,10 @@ def output_stems(shot: Shot, out_dir: str, times, *, allow_absolute: bool = Fals
 
 def product_pattern(shot: Shot) -> str | None:
     """The file-name pattern of the shot's RenderProduct (see the module docstring), or None."""
-    product = _product(shot)
-    name = product.GetProductNameAttr().Get() if product else None
+    product = shot.product
+    name = product.name if product else None
     if not name:
         return None
-    name = str(name)
     stem, ext = os.path.splitext(name)
     if ext.lower() in (".png", ".jpg", ".jpeg", ".tif", ".tiff"):  # qcusd writes an EXR (+ a preview)
         name = stem + ".exr"
@@ -114,18 +78,10 @@ def product_pattern(shot: Shot) -> str | None:
 
 def product_layers(shot: Shot) -> tuple[str, ...] | None:
     """The ``sourceName`` of every RenderVar in the product's ``orderedVars``, or None (all)."""
-    from pxr import UsdRender
-
-    product = _product(shot)
+    product = shot.product
     if not product:
         return None
-    names = []
-    for target in product.GetOrderedVarsRel().GetForwardedTargets():
-        var = UsdRender.Var(shot.stage.GetPrimAtPath(target))
-        source = var.GetSourceNameAttr().Get() if var else None
-        if source:
-            names.append(str(source))
-    return tuple(names) or None
+    return product.sources or None
 
 
 #: The layers qcusd writes (the AOV table, qcusd.aovs.LAYERS), for checking orderedVars up front.

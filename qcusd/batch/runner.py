@@ -124,8 +124,8 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     if shot.animated:  # every frame's camera, proxies and lights read before anything is written
         for t in times:
             shot.at(t)
-    if shot.stage is not None and shot.stage.HasAuthoredTimeCodeRange():
-        lo, hi = shot.stage.GetStartTimeCode(), shot.stage.GetEndTimeCode()
+    if shot.time_code_range is not None:
+        lo, hi = shot.time_code_range
         outside = [t for t in times if t < lo or t > hi]
         if outside:
             raise QcusdError(f"--frames: {', '.join(f'{t:g}' for t in outside[:5])} outside the shot's "

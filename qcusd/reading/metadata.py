@@ -48,3 +48,10 @@ def read_frames(stage: Usd.Stage, path: str, problems: Problems) -> FrameRange:
         problems.note(f"the stage's range {start:g}-{end:g} has {len(frames)} frames, more than one render batch "
                       f"takes ({MAX_FRAMES}): render it in parts with --frames; check reads frame {start:g} only")
     return frames
+
+
+def time_code_range(stage: Usd.Stage) -> tuple[float, float] | None:
+    """The stage's authored (startTimeCode, endTimeCode), as authored; None when unset."""
+    if not stage.HasAuthoredTimeCodeRange():
+        return None
+    return stage.GetStartTimeCode(), stage.GetEndTimeCode()

@@ -19,17 +19,18 @@ from ..exceptions import RenderError
 from ..frames import FrameRange, frame_label
 from ..limits import MAX_PRIMS
 from ..problems import Problems
-from ..values import Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderSettings, ShadowModelSpec
+from ..values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderProduct, RenderSettings,
+                      ShadowModelSpec)
 from .camera import read_camera
 from .context import ReadContext
 from .frame import Frame
 from .layers import open_stage
 from .lights import LightViews, read_lights
-from .metadata import check_stage_metadata, read_frames
+from .metadata import check_stage_metadata, read_frames, time_code_range
 from .objects import CGObject, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
 from .proxies import read_proxies
-from .settings import read_settings
+from .settings import product_problems, read_product, read_settings
 from .shadow_models import note_unused_lights, read_shadow_model
 from .validation import check_properties
 
@@ -63,6 +64,13 @@ class Shot(LightViews):
     #: the properties the first read found of the wrong type or outside their domain (it checks
     #: every time sample once per shot; a read at another time reuses this instead)
     checked: frozenset | None = field(default=None, repr=False)
+    #: the UsdRender.Product that names the outputs (qcusd.batch.naming), or None
+    product: RenderProduct | None = None
+    #: targets of UsdRender ``products``/``orderedVars`` of the wrong kind, as messages
+    #: (reported by ``check`` and ``render`` where they check the outputs, not by the reader)
+    product_problems: list[str] = field(default_factory=list)
+    #: the stage's authored (startTimeCode, endTimeCode); None when it has none
+    time_code_range: tuple[float, float] | None = None
 
     def read_at(self, time: float) -> "Shot":
         """The shot read at ``time`` with every problem collected (``qcusd check``); the shot
@@ -152,4 +160,4 @@ def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checke
         name = os.path.basename(os.path.dirname(os.path.abspath(ctx.path))) or name
     return Shot(ctx.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
                 settings, ctx.frames, ctx.problems, ctx.stage, mat_of_mesh, ctx.animated, ctx.time,
-                frozenset(ctx.bad_attrs))
+                frozenset(ctx.bad_attrs), read_product(stage), product_problems(stage), time_code_range(stage))
