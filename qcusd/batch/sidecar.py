@@ -31,41 +31,9 @@ def file_digest(path: str) -> str:
     return h.hexdigest()
 
 
-def _asset_values(value) -> list:
-    if value is None:
-        return []
-    if hasattr(value, "resolvedPath"):
-        return [value]
-    try:
-        return [v for v in value if hasattr(v, "resolvedPath")]
-    except TypeError:
-        return []
-
-
 def shot_files(shot) -> tuple[list[str], list[str]]:
-    """(layer identifiers, asset files) a shot depends on: every layer of the stage and every
-    resolved asset-valued attribute (all time samples), plus the plate's per-frame files."""
-    from pxr import Sdf, Usd
-
-    stage = shot.stage
-    layers = sorted(layer.identifier for layer in stage.GetUsedLayers())
-    assets: set[str] = set()
-    asset_types = (Sdf.ValueTypeNames.Asset, Sdf.ValueTypeNames.AssetArray)
-    for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
-        for attr in prim.GetAttributes():
-            if attr.GetTypeName() not in asset_types or not attr.HasAuthoredValue():
-                continue
-            times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
-            for tc in times:
-                for v in _asset_values(attr.Get(tc)):
-                    if v.resolvedPath and os.path.isfile(v.resolvedPath):
-                        assets.add(os.path.abspath(v.resolvedPath))
-    plate = shot.plate
-    if plate is not None:
-        for f in [plate.path, *plate.files_by_time.values()]:
-            if f and os.path.isfile(f):
-                assets.add(os.path.abspath(f))
-    return layers, sorted(assets)
+    """(layer identifiers, asset files) a shot depends on (:meth:`qcusd.reading.Shot.files`)."""
+    return shot.files()
 
 
 def shot_hash(shot) -> str:

@@ -23,6 +23,7 @@ from ..values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, Render
                       ShadowModelSpec)
 from .camera import read_camera
 from .context import ReadContext
+from .files import shot_files
 from .frame import Frame
 from .layers import open_stage
 from .lights import LightViews, read_lights
@@ -110,6 +111,10 @@ class Shot(LightViews):
                 raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
         return Frame(float(time), shot.plate, pixels, shot.camera, shot.proxies, shot.lights, shot.shadow_models,
                      shot.materials, meshes, shot.settings, shot.animated)
+
+    def files(self) -> tuple[list[str], list[str]]:
+        """(layer identifiers, asset files) the shot depends on (:func:`qcusd.reading.files.shot_files`)."""
+        return shot_files(self.stage, self.plate)
 
     def frame_name(self, time: float) -> str:
         """The frame's default output stem: ``<shot>.<frame>``."""
