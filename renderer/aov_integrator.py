@@ -68,15 +68,20 @@ class QcAovIntegrator(mi.SamplingIntegrator):
                         CG casters (self-shadow) and the proxy mesh (Ch. 10.2)
     ``objlight.a``      a = F(n_S·n_G)[ambient range] × sky visibility (the unoccluded fraction of
                         the cosine-weighted rays that go into the sky, d·n_G > 0; CG + proxy)
+    ``bounce.RGB``      light gathered from the real scene (beyond the book): the mean over the
+                        same cosine-weighted rays of the re-lit plate where they meet the proxy
+                        mesh, the unseen ground below the horizon, 0 for sky and object (E/π)
     ``qc.rays``         rays traced for this sample
     ==================  ================================================================
 
-    F is Eq. 8.1 with the hit mesh's illumination range (cos θ0, cos θ1). n_S is the interpolated
+    F is Eq. 8.1 with the hit mesh's illumination range (cos θ0, cos θ1), not clipped above
+    cos θ1 for materials with the "ray" form (Ch. 5's [0, ∞) form; ``set_frame``'s ``shape_ray``). n_S is the interpolated
     shading normal (face normal without vertex normals), flipped to the side the ray came from.
 
     Shot state that Mitsuba properties cannot carry is set from Python: :py:meth:`configure`
     (lights, proxy scene, view-depth plane; once per shot) and :py:meth:`set_frame` (caster scene,
-    per-shape material and range, AO radius; per frame). Unconfigured, the integrator has no
+    per-shape material, range and form, AO radius, the bounce source; per frame). Without a bounce
+    source ``bounce.RGB`` is 0 and the hemisphere rays are traced exactly as before it existed. Unconfigured, the integrator has no
     lights, no proxy, material −1 with range (−1, 1), depth = ray distance, and occludes with the
     rendered scene itself — so ``mi.render`` with ``{'type': 'qc_aov'}`` works on any scene.
 
