@@ -10,12 +10,15 @@ from __future__ import annotations
 import hashlib
 import pickle
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .composite import (composite_frame, hidden_colour, object_linear, real_radiance, relit_plate_linear,
+                        remove_caustics)
 from .exceptions import QcusdError
 from .output import write_frame  # noqa: F401  (moved to qcusd.output; benchmarks/render_frame.py imports it here)
+from .proxy import build_gbuffer, build_proxy_mesh
 from .shot import Frame, Shot
 from .values import AOVs, GBuffer, ProxyMesh, Receives
 from .vocabulary import ILLUMINATION_FORM_RAY
@@ -84,8 +87,6 @@ class ShotContext:
         if spp is not None:
             if spp < 1:
                 raise QcusdError(f"--spp {spp}: expected ≥ 1")
-            from dataclasses import replace
-
             settings = replace(settings, spp=spp)
         self.settings = settings
         self.builds = 0
@@ -94,14 +95,14 @@ class ShotContext:
         self._build(first, gbuffer=True)
 
     def _build(self, shot: Shot, *, gbuffer: bool) -> None:
-        from .proxy import build_gbuffer, build_proxy_mesh
-
         t0 = _time.perf_counter()
         if gbuffer:
             self.gbuffer: GBuffer = build_gbuffer(shot.camera, shot.proxies, lights=shot.indexed_lights)
             self.proxy_mesh: ProxyMesh = build_proxy_mesh(self.gbuffer)
             self.gbuffer_builds += 1
         t1 = _time.perf_counter()
+        # the one lazy import: Mitsuba (and the renderer built on it) loads on the first frame to
+        # render, so reading and checking shots never pays for it (nor needs an LLVM)
         from .backend import mitsuba
 
         mitsuba()
@@ -130,8 +131,6 @@ class ShotContext:
         return self.shot_at(time).frame(time)
 
     def render(self, time: float) -> FrameResult:
-        from .composite import composite_frame, hidden_colour, object_linear, real_radiance, relit_plate_linear
-
         t0 = _time.perf_counter()
         builds = self.builds
         frame = self.frame_at(time)
@@ -143,16 +142,9 @@ class ShotContext:
         passes = self.renderer.begin(meshes, [m.illumination_range for m in frame.materials], frame_seed(time),
                                      ambient_ranges=[m.ambient_range for m in frame.materials],
                                      ray_forms=[m.illumination_form == ILLUMINATION_FORM_RAY for m in frame.materials])
-        if frame.plate.caustic_free_path:  # Ch. 17: the CG object's shadow removes existing caustics
-            from .composite.caustics import apply_caustics
-            from .imageio import read_image
-
-            from .composite.shadows import pixel_visibility
-
-            i = frame.plate.caustic_light_index
-            vis = (pixel_visibility(self.gbuffer, passes.receivers, i) if 0 <= i < passes.receivers.shadow.shape[0]
-                   else np.ones(plate.shape[:2], np.float32))
-            plate = apply_caustics(plate, read_image(frame.plate.caustic_free_path, channels=3), vis)
+        if frame.caustic_free is not None:  # Ch. 17: the CG object's shadow removes existing caustics
+            plate = remove_caustics(plate, frame.caustic_free, self.gbuffer, passes.receivers,
+                                    frame.plate.caustic_light_index)
         bounce = None
         light_between = self.settings.bounce
         if light_between and any(m.bounce_gain > 0 for m in frame.materials):  # the object gathers the re-lit plate

@@ -16,6 +16,7 @@ elsewhere, clamps).
 
 from .bleed import bleed_light, hidden_colour
 from .bounce import bounce_color, real_radiance
+from .caustics import apply_caustics, remove_caustics
 from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 from .frame import (COLOR_SPACES, CompositeResult, composite_frame, decode_material, decode_shadow_model,
@@ -30,6 +31,7 @@ __all__ = [
     "CompositeResult",
     "ShadowModel",
     "ambient_pyramid",
+    "apply_caustics",
     "bleed_light",
     "bounce_color",
     "composite_frame",
@@ -46,6 +48,7 @@ __all__ = [
     "over_plate",
     "real_radiance",
     "relit_plate_linear",
+    "remove_caustics",
     "shade_object",
     "shadow_model_color",
     "shadow_model_map",

@@ -16,7 +16,7 @@ For a *transparent* CG object the book replaces I_S by the object's own caustic 
 so that its maximum is 1 (:func:`caustic_visibility`).
 
 The blend is applied to the plate (in its encoded values, like the rest of the book's
-algebra) before the frame is composited (:mod:`qcusd.pipeline`). The light's
+algebra) before the frame is composited (:func:`remove_caustics`, called by :mod:`qcusd.pipeline`). The light's
 ``qc:light:shadowMask`` then describes the *caustic-free* plate's lit state (0 inside the
 transparent object's shadow), so that the new shadow is not applied twice where the blend
 already put the caustic-free shadow colour.
@@ -27,9 +27,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import CompositeInputError
+from qcusd.values import AOVs, GBuffer, ReceiverPasses
 
-__all__ = ["apply_caustics", "caustic_visibility"]
+from .errors import CompositeInputError
+from .shadows import pixel_visibility
+
+__all__ = ["apply_caustics", "caustic_visibility", "remove_caustics"]
 
 
 def apply_caustics(plate: ArrayLike, caustic_free: ArrayLike, visibility: ArrayLike) -> NDArray[np.float32]:
@@ -55,6 +58,18 @@ def apply_caustics(plate: ArrayLike, caustic_free: ArrayLike, visibility: ArrayL
     out = np.where(s == 1.0, p, out)
     out = np.where(s == 0.0, c, out)
     return out.astype(np.float32, copy=False)
+
+
+def remove_caustics(plate: ArrayLike, caustic_free: ArrayLike, gbuffer: GBuffer, receivers: AOVs | ReceiverPasses,
+                    light_index: int) -> NDArray[np.float32]:
+    """The plate with the caustics the CG object's shadow removes (:func:`apply_caustics`), I_S the
+    new visibility of light ``light_index`` at each pixel as a whole (:func:`qcusd.composite.shadows.
+    pixel_visibility`; 1 everywhere when the frame has no such light)."""
+    shape = np.shape(plate)[:2]
+    i = int(light_index)
+    vis = (pixel_visibility(gbuffer, receivers, i) if 0 <= i < np.shape(receivers.shadow)[0]
+           else np.ones(shape, np.float32))
+    return apply_caustics(plate, caustic_free, vis)
 
 
 def caustic_visibility(caustic_image: ArrayLike) -> NDArray[np.float32]:

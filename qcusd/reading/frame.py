@@ -32,3 +32,5 @@ class Frame(LightViews):
     settings: RenderSettings
     #: prims of the shot whose transform or attributes are time-sampled (``Shot.animated``)
     animated: list[str] = field(default_factory=list)
+    #: (H, W, 3) float32 the caustic-free plate (qc:causticFreeFile, Ch. 17), None without one
+    caustic_free: np.ndarray | None = None

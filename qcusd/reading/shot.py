@@ -17,6 +17,7 @@ import numpy as np
 from .. import schema as qc
 from ..exceptions import RenderError
 from ..frames import FrameRange, frame_label
+from ..imageio import read_image
 from ..limits import MAX_PRIMS
 from ..problems import Problems
 from ..values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderProduct, RenderSettings,
@@ -100,8 +101,8 @@ class Shot(LightViews):
 
     def frame(self, time: float) -> Frame:
         """The frame at ``time`` as one plain value (no Usd.Stage inside): the shot read at that
-        time (:meth:`at`: ShotError on its first problem), the plate decoded (ImageError), the
-        CG meshes read. A mesh with NaN/inf points at that time is a RenderError (the frame
+        time (:meth:`at`: ShotError on its first problem), the plate (and its caustic-free plate)
+        decoded (ImageError), the CG meshes read. A mesh with NaN/inf points at that time is a RenderError (the frame
         fails; the others render)."""
         shot = self.at(time)
         pixels = shot.plate.pixels(time)
@@ -109,8 +110,9 @@ class Shot(LightViews):
         for m in meshes:
             if not np.all(np.isfinite(m.points)):
                 raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
+        caustic_free = read_image(shot.plate.caustic_free_path, channels=3) if shot.plate.caustic_free_path else None
         return Frame(float(time), shot.plate, pixels, shot.camera, shot.proxies, shot.lights, shot.shadow_models,
-                     shot.materials, meshes, shot.settings, shot.animated)
+                     shot.materials, meshes, shot.settings, shot.animated, caustic_free)
 
     def files(self) -> tuple[list[str], list[str]]:
         """(layer identifiers, asset files) the shot depends on (:func:`qcusd.reading.files.shot_files`)."""
