@@ -224,6 +224,10 @@ class GBuffer:
     reflectance: np.ndarray
     roughness: np.ndarray
     holdout: np.ndarray  # bool
+    # the mixing weight f of Ch. 7.4 per pixel, float64 (qcusd.algebra.optics.mixing_weight: f_e on
+    # refraction receivers, qc:proxy:reflectance on reflection-only ones, 0 elsewhere), computed
+    # once by the proxy stage; None: not computed (the renderer computes it from the same function)
+    fresnel: np.ndarray | None = None
     # what the refraction receivers hide: the G-buffer of the other proxies (same proxy ids),
     # for the refracted rays that continue behind the glass (None without refraction receivers)
     behind: "GBuffer | None" = None

@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from qcusd import aovs as table
-from qcusd.algebra.optics import fresnel_fe, reflect, refract
+from qcusd.algebra.optics import mixing_weight, reflect, refract
 from qcusd.aovs import WEIGHT
 from qcusd.backend import mitsuba
 from qcusd.values import Camera, GBuffer, Receives, SecondaryHits
@@ -117,14 +117,16 @@ class SecondaryPass:
         self.c = np.clip(flat(gbuffer.thickness), 0.0, 1.0)
         self.thickness_scale = flat(gbuffer.thickness_scale)
         self.roughness = np.clip(flat(gbuffer.roughness), 0.0, 1.0)
-        # per-pixel mixing weight f: f_e (Fresnel, Ch. 7.4) on refraction receivers, the
-        # mirror's qc:proxy:reflectance on reflection-only receivers (Ch. 14), 0 elsewhere
-        view = np.asarray(gbuffer.view, np.float64).reshape(-1, 3)
-        cos_i = np.einsum("ij,ij->i", g.normal, view)
-        fe = fresnel_fe(cos_i, self.ior)
         refr = valid & ((rec & int(Receives.REFRACTION)) != 0)
-        refl = valid & ((rec & int(Receives.REFLECTION)) != 0)
-        f = np.where(refr, fe, np.where(refl, flat(gbuffer.reflectance), 0.0))
+        # per-pixel mixing weight f (Ch. 7.4, 14): the proxy stage's, once per shot
+        # (qcusd.algebra.optics.mixing_weight; computed here only for a G-buffer built without it)
+        f = gbuffer.fresnel
+        if f is None:
+            f = mixing_weight(gbuffer.normal, gbuffer.view, gbuffer.ior, gbuffer.reflectance,
+                              (np.asarray(gbuffer.receives) & int(Receives.REFRACTION)) != 0,
+                              (np.asarray(gbuffer.receives) & int(Receives.REFLECTION)) != 0,
+                              valid.reshape(h, w))
+        f = np.asarray(f, np.float64).reshape(-1)
         self.fresnel = f.reshape(h, w).astype(np.float32)
         # the real scene behind the glass (for refracted rays): the proxies the refraction
         # receivers hide, meshed near those receivers only (8 px around them)

@@ -134,3 +134,42 @@ def test_partial_coverage_blends_between_the_cases():
     got = fresnel_mix(C, point(C_R, a_r), point(C_T, a_t), F)
     assert np.allclose(got, case_both(x_t, x_r, F), atol=1e-6)
     assert np.array_equal(case_no_new(C), C)
+
+
+def test_mixing_weight_once_per_shot_in_the_proxy_stage():
+    """Ch. 7.4's f per pixel, declared once (qcusd.algebra.optics.mixing_weight): f_e where the proxy
+    refracts, its reflectance where it only reflects, 0 elsewhere and where the normal is not finite;
+    the renderer's fresnel.F is the proxy stage's GBuffer.fresnel."""
+    import numpy as np
+
+    from qcusd.algebra.optics import fresnel_fe, mixing_weight
+
+    normal = np.array([[[0, 0, 2.0], [0, 0.6, 0.8], [np.nan, 0, 1], [0, 0, 1]]])
+    view = np.tile([0.0, 0.0, 1.0], (1, 4, 1))
+    refr = np.array([[True, True, True, False]])
+    refl = np.array([[False, False, False, True]])
+    f = mixing_weight(normal, view, np.full((1, 4), 1.5), np.full((1, 4), 0.7), refr, refl, np.ones((1, 4), bool))
+    np.testing.assert_allclose(f[0, :2], fresnel_fe(np.array([1.0, 0.8]), 1.5), rtol=1e-12)
+    assert f[0, 2] == 0.0 and f[0, 3] == 0.7 and f.dtype == np.float64
+    one = mixing_weight(np.array([[[0, 0, 1.0]]]), np.array([[[0, 0, 1.0]]]), np.array([[np.nan]]), np.zeros((1, 1)),
+                        np.ones((1, 1), bool), np.zeros((1, 1), bool), np.ones((1, 1), bool))
+    assert one[0, 0] == 0.0  # ior NaN counts as 1: no interface, no reflection
+
+
+def test_the_renderer_takes_the_proxy_stages_weight():
+    import numpy as np
+    import pytest
+
+    pytest.importorskip("mitsuba")
+    from qcusd.proxy import build_gbuffer
+    from qcusd.renderer.secondary_pass import SecondaryPass
+    from qcusd.renderer.gbuffer_arrays import GBufferArrays
+    from qcusd.values import Camera, ProxySpec, Receives
+
+    cam = Camera.default(16, 12)
+    glass = ProxySpec("/Glass", "sphere", to_world=np.eye(4), params={"radius": 5.0},
+                      receives=Receives.REFRACTION, ior=1.5)
+    gb = build_gbuffer(cam, [glass])
+    assert gb.fresnel is not None and np.any(gb.fresnel > 0)
+    sp = SecondaryPass(cam, gb, GBufferArrays(gb))
+    np.testing.assert_array_equal(sp.fresnel, gb.fresnel.astype(np.float32))

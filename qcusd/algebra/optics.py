@@ -33,7 +33,7 @@ import numpy as np
 
 from .vec import dot, unit
 
-__all__ = ["reflect", "refract", "fresnel_fe", "cos_transmitted", "refracted_point", "cross_interface",
+__all__ = ["reflect", "refract", "fresnel_fe", "mixing_weight", "cos_transmitted", "refracted_point", "cross_interface",
            "solid_path", "MAX_INTERNAL_BOUNCES", "PATH_LEFT", "PATH_TRAPPED", "PATH_LOST", "PATH_REFLECTED"]
 
 #: total internal reflections followed inside a solid; a ray still inside after them carries no light
@@ -164,3 +164,25 @@ def solid_path(origin: np.ndarray, direction: np.ndarray, normal: np.ndarray, et
         inside[left] = False
     w = np.where(status == PATH_LEFT, w, 0.0)
     return p, d, w, status
+
+
+def mixing_weight(normal, view, ior, reflectance, refraction, reflection, valid) -> np.ndarray:
+    """The per-pixel mixing weight f of Ch. 7.4 (H, W) float64: f_e (:func:`fresnel_fe`, with
+    cos θi = N·E) on refraction receivers, the mirror's reflectance (Ch. 14) on reflection-only
+    receivers, 0 elsewhere. ``normal`` (H, W, 3) is normalised here where ``valid`` (else
+    (0, 0, 1)); ``ior`` ≤ 0 or NaN counts as 1; ``refraction``/``reflection``/``valid`` are (H, W)
+    masks. Computed once per shot by the proxy stage (``GBuffer.fresnel``)."""
+    n = np.asarray(normal, np.float64)
+    valid = np.asarray(valid, bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    valid = valid & np.all(np.isfinite(n), axis=-1)
+    n = np.where(valid[..., None], n, np.array([0.0, 0.0, 1.0]))
+    shape = valid.shape
+    cos_i = np.einsum("ij,ij->i", n.reshape(-1, 3), np.asarray(view, np.float64).reshape(-1, 3)).reshape(shape)
+    flat = lambda a: np.nan_to_num(np.asarray(a, np.float64), nan=0.0)  # noqa: E731
+    eta = np.where(flat(ior) > 0, flat(ior), 1.0)
+    fe = fresnel_fe(cos_i, eta)
+    refr = valid & np.asarray(refraction, bool)
+    refl = valid & np.asarray(reflection, bool)
+    return np.where(refr, fe, np.where(refl, flat(reflectance), 0.0))

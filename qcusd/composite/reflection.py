@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qcusd.algebra import color_point
+from qcusd.algebra.optics import mixing_weight
 from qcusd.values import AOVs, GBuffer, MaterialSpec, ProxySpec, Receives, SecondaryHits, ShadowModelSpec
 
 from .errors import CompositeInputError
@@ -246,13 +247,12 @@ def apply_reflections(plate: NDArray[np.float32], gbuffer: GBuffer, aovs: AOVs,
             refl = low_pass_inside(refl, region, tmask)
         if refr is not None:
             refr = low_pass_inside(refr, region, tmask)
-    f = aovs.fresnel
+    # Ch. 7.4's mixing weight: the renderer's fresnel.F, else the proxy stage's (computed once)
+    f = aovs.fresnel if aovs.fresnel is not None else gbuffer.fresnel
     if f is None:
-        from qcusd.algebra.optics import fresnel_fe
-
-        cos_i = np.nan_to_num(np.einsum("...k,...k->...", gbuffer.normal, gbuffer.view))
-        f = np.where(gbuffer.receives_mask(Receives.REFRACTION), fresnel_fe(cos_i, gbuffer.ior),
-                     np.asarray(gbuffer.reflectance))
+        valid = np.asarray(gbuffer.proxy_id) >= 0
+        f = mixing_weight(gbuffer.normal, gbuffer.view, gbuffer.ior, gbuffer.reflectance,
+                          gbuffer.receives_mask(Receives.REFRACTION), gbuffer.receives_mask(Receives.REFLECTION), valid)
     f = np.asarray(f, np.float32)
     rl = refl if refl is not None else None
     rr = refr if refr is not None else None

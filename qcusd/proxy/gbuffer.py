@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from ..algebra.optics import mixing_weight
 from ..imageops import dilate
 from ..values import Camera, GBuffer, ProxyMesh, ProxySpec, Receives
 from .discontinuity import DEFAULT_MAX_SLOPE
@@ -146,18 +147,27 @@ def _merge(camera: Camera, rays, proxies: list[ProxySpec], surfaces, *, skip_ref
                 sel = mine & np.all(np.isfinite(q), axis=-1)
                 light_points[k][sel] = q[sel]
 
+    receives = per_proxy([int(p.receives) for p in proxies], 0, np.uint8)
+    ior = per_proxy([p.ior for p in proxies], 1.0, np.float32)
+    reflectance = per_proxy([p.reflectance for p in proxies], 0.0, np.float32)
+    # Ch. 7.4's mixing weight, once per shot (the renderer's fresnel.F and the compositor read it)
+    valid = (proxy_id >= 0) & np.all(np.isfinite(position), axis=-1) & np.all(np.isfinite(normal), axis=-1)
+    fresnel = mixing_weight(normal, rays.eye.astype(np.float32), ior, reflectance,
+                            (receives & int(Receives.REFRACTION)) != 0, (receives & int(Receives.REFLECTION)) != 0,
+                            valid)
     return GBuffer(
         position=position,
         normal=normal,
         depth=depth.astype(np.float32),
         coverage=coverage,
         proxy_id=proxy_id,
-        receives=per_proxy([int(p.receives) for p in proxies], 0, np.uint8),
+        receives=receives,
         view=rays.eye.astype(np.float32),
-        ior=per_proxy([p.ior for p in proxies], 1.0, np.float32),
+        ior=ior,
         thickness=thickness,
         thickness_scale=per_proxy([p.thickness for p in proxies], 0.0, np.float32),
-        reflectance=per_proxy([p.reflectance for p in proxies], 0.0, np.float32),
+        reflectance=reflectance,
+        fresnel=fresnel,
         roughness=per_proxy([p.roughness for p in proxies], 0.0, np.float32),
         holdout=per_proxy([bool(p.holdout) for p in proxies], False, bool),
         light_pixels=light_pixels,
