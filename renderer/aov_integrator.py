@@ -111,6 +111,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         self.shape_c1 = None
         self.shape_ray = None
         self.bounce = None
+        self._bounce_source = None  # the (image, ground, projection) tuple self.bounce was made from
         self.mirror_lights = None
 
     # ------------------------------------------------------------------ configuration
@@ -142,7 +143,8 @@ class QcAovIntegrator(mi.SamplingIntegrator):
         clipped above cos θ1; None = none has). ``bounce``: (image, ground, projection) — the
         real scene's re-lit plate (H, W, 3, linear), the unseen ground's radiance (3,) and
         :func:`.mirror_lights.camera_projection` — for the ``bounce.RGB`` gather; None = gather
-        nothing (bounce.RGB = 0)."""
+        nothing (bounce.RGB = 0). The same tuple object again (the frame's next pass) reuses the
+        arrays already uploaded."""
         if not (ao_radius >= 0.0):
             raise RendererParameterError(f"qc_aov: 'ao_radius' must be >= 0, got {ao_radius!r}")
         shape_material = np.asarray(shape_material, dtype=np.int32).reshape(-1)
@@ -171,8 +173,10 @@ class QcAovIntegrator(mi.SamplingIntegrator):
             if len(ray) != len(shape_material):
                 raise RendererParameterError("qc_aov: 'shape_ray' needs one flag per shape")
             self.shape_ray = mi.Bool(pad(ray, False))
-        self.bounce = None
-        if bounce is not None:
+        if bounce is None:
+            self.bounce = self._bounce_source = None
+        elif bounce is not self._bounce_source:  # the frame's passes share one upload
+            self._bounce_source = None
             image, ground, proj = bounce
             image = np.ascontiguousarray(image, dtype=np.float32)
             _, _, _, _, _, _, width, height = proj
@@ -183,6 +187,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
             if not (np.all(np.isfinite(image)) and np.all(np.isfinite(ground))):
                 raise RendererParameterError("qc_aov: 'bounce' radiance must be finite")
             self.bounce = (mi.Float(image.ravel()), mi.Color3f(*[float(v) for v in ground]), proj)
+            self._bounce_source = bounce
 
     def aov_names(self):
         """The per-sample outputs of :meth:`sample`, in order (the AOV table, qcusd.aovs.SAMPLES)."""

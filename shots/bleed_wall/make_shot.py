@@ -22,7 +22,6 @@ wall, its darkest window at the wall's foot), and the box's material is written 
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import os
@@ -154,10 +153,7 @@ def wall_picks(buf, plate8, H, W):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spp", type=int, default=None)
-    ap.add_argument("--out", default=HERE)
-    args = ap.parse_args(argv)
+    args = lib.parse_args(__doc__, HERE, argv)
     from qcusd.backend import mitsuba
     from qcusd.cli import main as qcusd
 

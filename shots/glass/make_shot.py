@@ -19,7 +19,6 @@ not the solid glass a closed Sphere defaults to). The shared builder is ``shots/
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import os
 import sys
@@ -83,34 +82,15 @@ def write_masks(buf, out):
 
 
 def add_proxies(stage, qc, h):
-    UsdGeom, Sdf, Vt, gf = h["UsdGeom"], h["Sdf"], h["Vt"], h["gf"]
-    box = UsdGeom.Cube.Define(stage, "/World/Proxies/Box")
-    box.CreateSizeAttr(2.0)
-    box.AddTransformOp().Set(gf(box_to_world()))
-    UsdGeom.Imageable(box).CreatePurposeAttr(UsdGeom.Tokens.guide)
-    bp = qc.ProxyAPI.Apply(box.GetPrim())
-    bp.CreateMaskAttr(Sdf.AssetPath("./box_mask.png"))
-    bp.CreateLayerAttr(1)
-    bp.CreateReceivesAttr(Vt.TokenArray([]))
-    globe = UsdGeom.Sphere.Define(stage, "/World/Proxies/Globe")
-    globe.CreateRadiusAttr(GLOBE_RADIUS)
-    globe.AddTransformOp().Set(gf(lib.affine(np.eye(3), GLOBE_CENTER)))
-    UsdGeom.Imageable(globe).CreatePurposeAttr(UsdGeom.Tokens.guide)
-    gp = qc.ProxyAPI.Apply(globe.GetPrim())
-    gp.CreateMaskAttr(Sdf.AssetPath("./globe_mask.png"))
-    gp.CreateLayerAttr(2)
-    gp.CreateReceivesAttr(Vt.TokenArray([qc.RECEIVES_REFLECTION, qc.RECEIVES_REFRACTION]))
-    gp.CreateIorAttr(GLOBE_IOR)
-    gp.CreateThicknessAttr(2 * GLOBE_WALL)
-    # a hollow globe: the book's thin-shell model (a closed Sphere would default to solid glass)
-    gp.CreateGlassAttr(qc.GLASS_SHELL)
+    lib.add_occluder_cube(stage, qc, h, "/World/Proxies/Box", box_to_world(), "./box_mask.png")
+    # a hollow globe: the book's thin-shell model (a closed Sphere would default to solid glass);
+    # the two walls displace the refracted ray by c·T·0.024 m (Ch. 7.3)
+    lib.add_glass_sphere(stage, qc, h, "/World/Proxies/Globe", GLOBE_CENTER, GLOBE_RADIUS, "./globe_mask.png",
+                         ior=GLOBE_IOR, thickness=2 * GLOBE_WALL, glass=qc.GLASS_SHELL)
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spp", type=int, default=None)
-    ap.add_argument("--out", default=HERE)
-    args = ap.parse_args(argv)
+    args = lib.parse_args(__doc__, HERE, argv)
     from qcusd.backend import mitsuba
 
     lib.build(config(mitsuba()), add_proxies, write_masks, spp=args.spp, out=args.out)

@@ -21,7 +21,6 @@ C_m = sphere albedo / floor albedo). Run::
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import os
@@ -90,10 +89,7 @@ def add_proxies(stage, qc, h):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spp", type=int, default=None)
-    ap.add_argument("--out", default=HERE)
-    args = ap.parse_args(argv)
+    args = lib.parse_args(__doc__, HERE, argv)
     from qcusd.backend import mitsuba
     from qcusd.cli import main as qcusd
 

@@ -17,7 +17,6 @@ as a masked cylinder"). Run::
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import os
 import sys
@@ -110,10 +109,7 @@ def add_proxies(stage, qc, h):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spp", type=int, default=None)
-    ap.add_argument("--out", default=HERE)
-    args = ap.parse_args(argv)
+    args = lib.parse_args(__doc__, HERE, argv)
     from qcusd.backend import mitsuba
 
     cfg = config(mitsuba())

@@ -415,3 +415,51 @@ def build(cfg: ShotConfig, add_proxies, write_masks, *, spp=None, out=None, mirr
     print(json.dumps(report, indent=2))
     print(f"{cfg.name}: wall time {time.time() - t0:.1f}s")
     return buf
+
+
+# ------------------------------------------------------------------ pieces the generators share
+
+def parse_args(doc: str, here: str, argv=None):
+    """A generator's command line: ``--spp N`` (the renders' samples) and ``--out DIR`` (default
+    the shot's own folder)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("--spp", type=int, default=None)
+    ap.add_argument("--out", default=here)
+    return ap.parse_args(argv)
+
+
+def add_occluder_cube(stage, qc, h, path: str, to_world, mask: str):
+    """A masked cube proxy (size 2 under ``to_world``) that receives nothing: an occluder and
+    holdout only, layer 1."""
+    UsdGeom, Sdf, Vt, gf = h["UsdGeom"], h["Sdf"], h["Vt"], h["gf"]
+    box = UsdGeom.Cube.Define(stage, path)
+    box.CreateSizeAttr(2.0)
+    box.AddTransformOp().Set(gf(to_world))
+    UsdGeom.Imageable(box).CreatePurposeAttr(UsdGeom.Tokens.guide)
+    api = qc.ProxyAPI.Apply(box.GetPrim())
+    api.CreateMaskAttr(Sdf.AssetPath(mask))
+    api.CreateLayerAttr(1)
+    api.CreateReceivesAttr(Vt.TokenArray([]))
+    return api
+
+
+def add_glass_sphere(stage, qc, h, path: str, center, radius: float, mask: str, *, ior: float,
+                     thickness: float, glass: str):
+    """A masked glass sphere proxy, layer 2, receiving reflection and refraction (Ch. 7.3–7.4), with
+    ``qc:proxy:ior``, ``qc:proxy:thickness`` and ``qc:proxy:glass`` (solid or shell)."""
+    UsdGeom, Sdf, Vt, gf = h["UsdGeom"], h["Sdf"], h["Vt"], h["gf"]
+    sphere = UsdGeom.Sphere.Define(stage, path)
+    sphere.CreateRadiusAttr(radius)
+    sphere.AddTransformOp().Set(gf(affine(np.eye(3), center)))
+    UsdGeom.Imageable(sphere).CreatePurposeAttr(UsdGeom.Tokens.guide)
+    api = qc.ProxyAPI.Apply(sphere.GetPrim())
+    api.CreateMaskAttr(Sdf.AssetPath(mask))
+    api.CreateLayerAttr(2)
+    api.CreateReceivesAttr(Vt.TokenArray([qc.RECEIVES_REFLECTION, qc.RECEIVES_REFRACTION]))
+    api.CreateIorAttr(ior)
+    api.CreateThicknessAttr(thickness)
+    api.CreateGlassAttr(glass)
+    return api
+

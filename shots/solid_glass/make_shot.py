@@ -19,7 +19,6 @@ Sphere, authored to say so): both interfaces are traced. The shared builder is
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import os
 import sys
@@ -91,33 +90,15 @@ def write_masks(buf, out):
 
 
 def add_proxies(stage, qc, h):
-    UsdGeom, Sdf, Vt, gf = h["UsdGeom"], h["Sdf"], h["Vt"], h["gf"]
-    box = UsdGeom.Cube.Define(stage, "/World/Proxies/Box")
-    box.CreateSizeAttr(2.0)
-    box.AddTransformOp().Set(gf(box_to_world()))
-    UsdGeom.Imageable(box).CreatePurposeAttr(UsdGeom.Tokens.guide)
-    xp = qc.ProxyAPI.Apply(box.GetPrim())
-    xp.CreateMaskAttr(Sdf.AssetPath("./box_mask.png"))
-    xp.CreateLayerAttr(1)
-    xp.CreateReceivesAttr(Vt.TokenArray([]))
-    ball = UsdGeom.Sphere.Define(stage, "/World/Proxies/Ball")
-    ball.CreateRadiusAttr(BALL_RADIUS)
-    ball.AddTransformOp().Set(gf(lib.affine(np.eye(3), BALL_CENTER)))
-    UsdGeom.Imageable(ball).CreatePurposeAttr(UsdGeom.Tokens.guide)
-    bp = qc.ProxyAPI.Apply(ball.GetPrim())
-    bp.CreateMaskAttr(Sdf.AssetPath("./ball_mask.png"))
-    bp.CreateLayerAttr(2)
-    bp.CreateReceivesAttr(Vt.TokenArray([qc.RECEIVES_REFLECTION, qc.RECEIVES_REFRACTION]))
-    bp.CreateIorAttr(BALL_IOR)
-    bp.CreateThicknessAttr(2 * BALL_RADIUS)  # used by the shell model only (a comparison)
-    bp.CreateGlassAttr(qc.GLASS_SOLID)
+    lib.add_occluder_cube(stage, qc, h, "/World/Proxies/Box", box_to_world(), "./box_mask.png")
+    # both interfaces traced (the fallback for a closed Sphere, authored to say so); the thickness
+    # is used by the shell model only (a comparison)
+    lib.add_glass_sphere(stage, qc, h, "/World/Proxies/Ball", BALL_CENTER, BALL_RADIUS, "./ball_mask.png",
+                         ior=BALL_IOR, thickness=2 * BALL_RADIUS, glass=qc.GLASS_SOLID)
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--spp", type=int, default=None)
-    ap.add_argument("--out", default=HERE)
-    args = ap.parse_args(argv)
+    args = lib.parse_args(__doc__, HERE, argv)
     from qcusd.backend import mitsuba
 
     lib.build(config(mitsuba()), add_proxies, write_masks, spp=args.spp, out=args.out)
