@@ -57,14 +57,25 @@ class Layer:
     doc: str
     full_float: tuple[str, ...] = ()
     lossy: bool = False
+    #: written without the layer's name (``R`` rather than ``rgba.R``: Nuke's rgba)
+    unprefixed: bool = False
+    #: other sourceNames a RenderVar may use for the layer (``comp``) or, written ``layer.channel``,
+    #: for one of its channels (``obj.Z`` for ``depth.Z``): the names of earlier versions
+    aliases: tuple[str, ...] = ()
+    #: non-finite pixels (no object: +inf from the renderer) are written as the far value
+    far_background: bool = False
 
     def sources(self) -> tuple[tuple[tuple[str, ...], str], ...]:
         """(channels, path) for every group of channels, in the layer's channel order."""
         return ((self.channels, self.source),) if isinstance(self.source, str) else self.source
 
     def channel_names(self, n_lights: int) -> list[str]:
-        """The layer's ``layer.channel`` names with ``n_lights`` lights."""
-        return [f"{self.name}.{c}" for c in _expand(self.channels, n_lights)]
+        """The layer's ``layer.channel`` names with ``n_lights`` lights (index names ``L<i>``)."""
+        return [self.full_name(c) for c in _expand(self.channels, n_lights)]
+
+    def full_name(self, ch: str) -> str:
+        """The name channel ``ch`` of this layer is written under (``layer.ch``, or ``ch`` unprefixed)."""
+        return ch if self.unprefixed else f"{self.name}.{ch}"
 
 
 def _expand(channels: tuple[str, ...], n_lights: int) -> list[str]:
@@ -92,10 +103,12 @@ LAYERS: tuple[Layer, ...] = (
           "Fresnel / reflectance weight of the mirror or glass receiver (Ch. 7.4)"),
     Layer("thickness", ("C",), "aovs.thickness or gbuffer.thickness", SECONDARY_PASS + ", else " + PROXY, ALWAYS,
           "the glass thickness factor c (0 at silhouettes; Ch. 7.3)"),
-    Layer("obj", ("R", "G", "B", "A", "Z"), ((("R", "G", "B", "A"), "result.obj"), (("Z",), "aovs.obj_depth")),
-          COMPOSITOR + " (RGBA); " + OBJECT_PASS + " (Z)", ALWAYS,
-          "the shaded CG object, premultiplied, plate-encoded, and its view depth (+inf where none)",
-          full_float=("Z",), lossy=True),
+    Layer("obj", ("R", "G", "B", "A"), "result.obj", COMPOSITOR, ALWAYS,
+          "the shaded CG object, premultiplied, plate-encoded", lossy=True),
+    Layer("depth", ("Z",), "aovs.obj_depth", OBJECT_PASS, ALWAYS,
+          "the CG object's view depth (distance along the camera's −Z axis, world units); finite everywhere: "
+          "where no object is (obj.A = 0) it holds the far value (the plate camera's far clipping distance, "
+          "see FAR_DEFAULT)", full_float=("Z",), aliases=("obj.Z",), far_background=True),
     Layer("objlight", (PER_LIGHT, "a"), (((PER_LIGHT,), "aovs.objlight"), (("a",), "aovs.objlight_a")),
           OBJECT_PASS, ALWAYS,
           "the object's own illumination: t_i per light and a of the hemispherical light (Ch. 8, 12)"),
@@ -108,22 +121,75 @@ LAYERS: tuple[Layer, ...] = (
           "world position of the proxy point", full_float=("X", "Y", "Z")),
     Layer("N", ("X", "Y", "Z"), "gbuffer.normal", PROXY, ALWAYS,
           "proxy normal", full_float=("X", "Y", "Z")),
-    Layer("comp", ("R", "G", "B", "A"), "result.comp", COMPOSITOR, ALWAYS,
-          "the composite: the plate with the CG object, its shadows and reflections, plate-encoded",
-          lossy=True),
+    Layer("rgba", ("R", "G", "B", "A"), "result.comp", COMPOSITOR, ALWAYS,
+          "the composite: the plate with the CG object, its shadows and reflections, plate-encoded; written "
+          "unprefixed (R, G, B, A: a compositor's rgba) in the EXR's first part",
+          lossy=True, unprefixed=True, aliases=("comp",)),
 )
 
 LAYER: dict[str, Layer] = {layer.name: layer for layer in LAYERS}
 #: the layer names, in file order
 LAYER_NAMES: tuple[str, ...] = tuple(layer.name for layer in LAYERS)
+#: every alias (a RenderVar sourceName of an earlier version) → the layer or channel it stands for
+ALIASES: dict[str, str] = {alias: (layer.name if "." not in alias else layer.full_name(alias.partition(".")[2]))
+                           for layer in LAYERS for alias in layer.aliases}
+
+#: The depth layer's far value where no camera far clip is known (the largest finite float32)
+FAR_DEFAULT: float = 3.4028234663852886e38
 
 
 def channel(layer: str, ch: str) -> str:
-    """``layer.ch``, checked against the table (KeyError for a channel qcusd does not write)."""
-    row = LAYER[layer]
+    """The name channel ``ch`` of ``layer`` is written under (``layer.ch``; ``R`` for rgba's R),
+    checked against the table (KeyError for a channel qcusd does not write). ``layer`` may be
+    an alias (``comp``)."""
+    row = LAYER[ALIASES.get(layer, layer)]
     if ch not in row.channels and not (PER_LIGHT in row.channels and ch[:1] == "L" and ch[1:].isdigit()):
-        raise KeyError(f"{layer}.{ch}: not a channel of the {layer} layer {row.channels}")
-    return f"{layer}.{ch}"
+        raise KeyError(f"{layer}.{ch}: not a channel of the {row.name} layer {row.channels}")
+    return row.full_name(ch)
+
+
+def layer_of(name: str) -> Layer | None:
+    """The table row a written channel name belongs to (``R`` → rgba, ``shadow.L0`` → shadow)."""
+    layer, dot, _ = name.partition(".")
+    if dot:
+        return LAYER.get(layer)
+    return next((row for row in LAYERS if row.unprefixed and name in row.channels), None)
+
+
+# --------------------------------------------------------------------------------------------
+# Per-light channels named after the UsdLux light
+# --------------------------------------------------------------------------------------------
+
+#: the header attribute that maps every index name to the light's channel name (JSON text,
+#: ``{"L0": "Sun", "L1": "Lamp"}``), so a reader can find the light channels by index
+LIGHTS_ATTRIBUTE = "qcusd:lightChannels"
+
+
+def light_channel_names(paths) -> list[str]:
+    """The channel name of each indexed light (``shadow.<name>``, ``objlight.<name>``), in light
+    order: the last element of its prim path, with every character but ASCII letters, digits and
+    ``_`` replaced by ``_`` (what Nuke accepts in a channel name), and made unique: a name that
+    another light took, that is another light's index name (``L3``), or that a layer uses for
+    one of its own channels (``objlight.a``) gets ``_2``, ``_3``, … appended."""
+    reserved = {c for layer in LAYERS if PER_LIGHT in layer.channels for c in layer.channels if c != PER_LIGHT}
+    index_names = {f"L{i}" for i in range(len(paths))}
+    out: list[str] = []
+    for i, path in enumerate(paths):
+        base = "".join(ch if (ch.isascii() and ch.isalnum()) or ch == "_" else "_" for ch in str(path).rsplit("/", 1)[-1])
+        base = base or f"L{i}"
+        if base[0].isdigit():
+            base = "_" + base
+        name, k = base, 1
+        while name in out or name in reserved or (name in index_names and name != f"L{i}"):
+            k += 1
+            name = f"{base}_{k}"
+        out.append(name)
+    return out
+
+
+def index_name(light: int) -> str:
+    """The index name of light ``light`` (``L0``): a per-light channel's alias."""
+    return f"L{light}"
 
 
 def light_count(names, layer: str) -> int:
@@ -137,10 +203,9 @@ def light_count(names, layer: str) -> int:
 
 
 def full_float(name: str) -> bool:
-    """Is the ``layer.channel`` ``name`` stored as float32 (else half)?"""
-    layer, _, ch = name.partition(".")
-    row = LAYER.get(layer)
-    return row is not None and ch in row.full_float
+    """Is the written channel ``name`` (``layer.channel``) stored as float32 (else half)?"""
+    row = layer_of(name)
+    return row is not None and name.rpartition(".")[2] in row.full_float
 
 
 # --------------------------------------------------------------------------------------------
@@ -186,7 +251,7 @@ class Sample:
 SAMPLES: tuple[Sample, ...] = (
     Sample("obj.A", COVERAGE, "alpha", "obj_alpha", 0.0, "float32",
            "coverage weight after holdout: 0 (miss), 1 − c (held out by a proxy in front with coverage c), or 1"),
-    Sample("obj.Z", NEAREST, "depth", "obj_depth", float("inf"), "float32",
+    Sample("depth.Z", NEAREST, "depth", "obj_depth", float("inf"), "float32",
            "view depth of the hit (+inf on a miss)"),
     Sample("obj.material", CENTRE, "material", "obj_material", -1, "int32",
            "material index of the hit mesh (−1 on a miss)"),

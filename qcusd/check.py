@@ -83,19 +83,17 @@ def _render_product(shot: Shot, allow_absolute: bool) -> None:
     (``./out/<shot>``, as ``render`` without ``-o``): an escaping name is a problem here too."""
     import os
 
-    from .batch.naming import check_product_layers, output_stems, product_layers, product_problems
+    from .batch.naming import product_problems, product_stems
     from .batch.outputs import check_output_folder
 
+    # targets of the wrong kind, what qcusd cannot honour (types, resolution, camera, …), and
+    # RenderVars that name nothing it writes
     for problem in product_problems(shot):
         shot.problems.add(shot.path, None, problem)
-    try:
-        check_product_layers(product_layers(shot))
-    except QcusdError as exc:
-        shot.problems.add(shot.path, None, str(exc))
     frames = shot.frames if len(shot.frames) <= MAX_FRAMES else shot.frames[:1]
     try:
         out_dir = check_output_folder(None, os.path.join("out", shot.name))
-        output_stems(shot, out_dir, frames, allow_absolute=allow_absolute)
+        product_stems(shot, out_dir, frames, allow_absolute=allow_absolute)
     except QcusdError as exc:
         shot.problems.add(shot.path, None, str(exc))
 

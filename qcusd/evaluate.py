@@ -39,7 +39,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .aovs import channel, light_count
 from .exceptions import ImageError
+from .exr_header import index_channels
 from .imageio import read_image
 from .imageops import dilate, erode
 
@@ -194,10 +196,9 @@ def evaluate(composite: np.ndarray, truth: np.ndarray, plate: np.ndarray,
 def geometry_from_exr(path: str, shape=None) -> Geometry:
     """The error budget's AOVs from an EXR ``qcusd render`` wrote (layers shadow.L*, ao.A,
     fresnel.F; see :mod:`qcusd.aovs`). A missing layer makes its part unavailable."""
-    from .aovs import channel, light_count
     from .imageio import read_exr
 
-    chans, _ = read_exr(path)
+    chans = index_channels(*read_exr(path))  # per-light channels by index (shadow.Sun → shadow.L0)
     some = next(iter(chans.values()), None)
     if shape is not None and some is not None and some.shape != tuple(shape):
         raise ImageError(f"{path}: {some.shape[1]}x{some.shape[0]} differs from the truth's "
@@ -222,12 +223,13 @@ def geometry_from_exr(path: str, shape=None) -> Geometry:
 
 
 def _load_rgb(path: str, shape=None) -> np.ndarray:
-    if path.lower().endswith(".exr"):  # a qcusd EXR: its composite is the comp layer, by name
+    if path.lower().endswith(".exr"):  # a qcusd EXR: its composite is the rgba layer (R, G, B), by name
         from .imageio import read_exr
 
-        chans, _ = read_exr(path)
-        if all(f"comp.{c}" in chans for c in "RGB"):
-            img = np.stack([chans[f"comp.{c}"] for c in "RGB"], -1).astype(np.float32)
+        chans = index_channels(*read_exr(path))  # comp.R of an earlier version → R
+        names = [channel("rgba", c) for c in "RGB"]
+        if all(n in chans for n in names):
+            img = np.stack([chans[n] for n in names], -1).astype(np.float32)
         else:
             img = read_image(path, channels=3)
     else:
@@ -243,8 +245,8 @@ def _is_qcusd_exr(path: str) -> bool:
         return False
     from .imageio import read_exr
 
-    chans, _ = read_exr(path)
-    return "shadow.L0" in chans or "ao.A" in chans
+    chans, header = read_exr(path)
+    return "ao.A" in chans or "shadow.L0" in index_channels(chans, header)
 
 
 def run_eval(composite_path, truth_path, plate_path, *, object_mask=None, exr=None, as_json=False,

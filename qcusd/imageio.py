@@ -273,7 +273,9 @@ def write_exr(path: str, channels: dict[str, np.ndarray], *, half: bool = True,
                 f.write(tmp)
             return
         # full-float channels (depth, positions) are data: never lossy, even in a lossy layer
-        beauty = {k: v for k, v in data.items() if k.split(".")[0] in lossy_layers and k not in full_float}
+        # lossy_layers names layers ("obj") or whole channel names ("R", a renamed "beauty.R")
+        beauty = {k: v for k, v in data.items()
+                  if (k in lossy_layers or k.split(".")[0] in lossy_layers) and k not in full_float}
         rest = {k: v for k, v in data.items() if k not in beauty}
         parts = [OpenEXR.Part(header(compression), beauty, name="beauty")] if beauty else []
         if rest:

@@ -16,6 +16,8 @@ import numpy as np
 
 from . import aovs as _table
 from .exceptions import QcusdError
+from .exr_channels import VarRequest, channel_names
+from .exr_header import FrameInfo, header_attributes
 from .imageio import write_exr, write_png
 from .values import GBuffer, Receives
 
@@ -23,7 +25,7 @@ if TYPE_CHECKING:
     from .pipeline import FrameResult
 
 #: Channels stored as float32 (all others half).
-FULL_FLOAT: tuple[str, ...] = tuple(f"{layer.name}.{c}" for layer in _table.LAYERS for c in layer.full_float)
+FULL_FLOAT: tuple[str, ...] = tuple(layer.full_name(c) for layer in _table.LAYERS for c in layer.full_float)
 #: Layers that may take a lossy compression (DWAA); all others are written losslessly.
 LOSSY_LAYERS: tuple[str, ...] = tuple(layer.name for layer in _table.LAYERS if layer.lossy)
 
@@ -48,8 +50,17 @@ def _secondary(result: "FrameResult", gbuffer: GBuffer) -> bool:
     return bool(np.any(np.asarray(gbuffer.receives) & bits))
 
 
-def frame_layers(result: "FrameResult", gbuffer: GBuffer) -> dict[str, np.ndarray]:
-    """The frame's AOVs and composite as ``layer.channel`` images, in table order."""
+def far_value(info: FrameInfo | None) -> float:
+    """The depth layer's value where no object is: the plate camera's far clipping distance
+    (finite and positive), else :data:`qcusd.aovs.FAR_DEFAULT`."""
+    far = info.camera.far if info is not None and info.camera is not None else None
+    return float(far) if far is not None and np.isfinite(far) and far > 0 else _table.FAR_DEFAULT
+
+
+def frame_layers(result: "FrameResult", gbuffer: GBuffer, *, far: float = _table.FAR_DEFAULT) -> dict[str, np.ndarray]:
+    """The frame's AOVs and composite as images named by the table (``layer.channel``, index
+    names ``shadow.L0``; the composite unprefixed), in table order. The depth layer's
+    non-finite pixels (no object) hold ``far``."""
     layers: dict[str, np.ndarray] = {}
     for layer in _table.LAYERS:
         if layer.when == _table.WITH_MIRRORS_OR_GLASS and not _secondary(result, gbuffer):
@@ -58,15 +69,31 @@ def frame_layers(result: "FrameResult", gbuffer: GBuffer) -> dict[str, np.ndarra
             img = _resolve(path, result, gbuffer)
             if img is None and layer.when != _table.ALWAYS:
                 break  # an optional layer the frame does not have
+            if layer.far_background:
+                img = np.where(np.isfinite(img), img, np.float32(far)).astype(np.float32)
             if channels == (_table.PER_LIGHT,):
                 for i in range(img.shape[0]):
-                    layers[f"{layer.name}.L{i}"] = img[i]
+                    layers[layer.full_name(f"L{i}")] = img[i]
             elif len(channels) == 1:
-                layers[f"{layer.name}.{channels[0]}"] = img
+                layers[layer.full_name(channels[0])] = img
             else:
                 for c, ch in enumerate(channels):
-                    layers[f"{layer.name}.{ch}"] = img[..., c]
+                    layers[layer.full_name(ch)] = img[..., c]
     return layers
+
+
+def exr_channels(result: "FrameResult", gbuffer: GBuffer, info: FrameInfo | None = None,
+                 requests: tuple[VarRequest, ...] | None = None) -> tuple[dict[str, np.ndarray], tuple, tuple]:
+    """The EXR's channels under their written names (:mod:`qcusd.exr_channels`: the RenderVars'
+    choice and names, per-light channels under the lights' names), and which of them are
+    float32 and which may be lossy (from their table rows, whatever they are called)."""
+    layers = frame_layers(result, gbuffer, far=far_value(info))
+    names = channel_names(list(layers), requests, info.light_names if info is not None else ())
+    chosen = {name: layers[key] for name, key in names.items()}
+    full = tuple(name for name, key in names.items() if _table.full_float(key))
+    lossy = tuple(name for name, key in names.items()
+                  if (row := _table.layer_of(key)) is not None and row.lossy and name not in full)
+    return chosen, full, lossy
 
 
 def write_preview(result: "FrameResult", path: str) -> None:
@@ -76,27 +103,44 @@ def write_preview(result: "FrameResult", path: str) -> None:
 
 def write_frame(result: "FrameResult", gbuffer: GBuffer, out_dir: str, name: str, *,
                 compression: str = "dwaa", preview: bool = True, metadata: dict | None = None,
-                layers: tuple[str, ...] | None = None) -> list[str]:
+                layers: tuple[str, ...] | None = None, info: FrameInfo | None = None,
+                requests: tuple[VarRequest, ...] | None = None) -> list[str]:
     """Write ``<out_dir>/<name>.exr`` (and ``.png``) atomically; returns the paths written.
-    ``layers``: the layers/channels to keep (a RenderProduct's orderedVars), None = all."""
-    from .batch.naming import keep_layers
-
+    ``requests``: a RenderProduct's RenderVars (what to keep and how to name it); ``layers``:
+    the same as bare sourceNames; both None = every channel. ``info``: the frame's camera, frame
+    rate, shot and light names for the header (:mod:`qcusd.exr_header`)."""
     exr = os.path.join(out_dir, f"{name}.exr")
     t0 = _time.perf_counter()
     # The colour layers (comp, obj, refl, refr) hold values in the plate's own encoding, like
     # the preview — say so, so a compositor does not take them for scene-linear light.
     meta = {"qcusd:time": float(result.time), "qcusd:colorLayers": "plate-encoded"}
+    if info is not None:
+        meta.update(header_attributes(info))
     meta.update(metadata or {})
-    chosen = keep_layers(frame_layers(result, gbuffer), layers)
+    if requests is None and layers:
+        requests = tuple(VarRequest(source) for source in layers)
+    chosen, full, lossy = exr_channels(result, gbuffer, info, requests)
     if not chosen:
-        raise QcusdError(f"the RenderProduct's orderedVars {list(layers)} name no layer qcusd writes "
-                         f"(expected sourceNames like comp, shadow.L0, ao.A, fresnel.F)")
-    write_exr(exr, chosen, compression=compression, full_float=tuple(k for k in chosen if _table.full_float(k)),
-              metadata=meta, lossy_layers=LOSSY_LAYERS)
+        wanted = [r.source for r in requests or ()]
+        raise QcusdError(f"the RenderProduct's orderedVars {wanted} name no layer qcusd writes "
+                         f"(expected sourceNames like rgba, comp, shadow.L0, ao.A, fresnel.F)")
+    write_exr(exr, chosen, compression=compression, full_float=full, metadata=meta, lossy_layers=lossy)
     paths = [exr]
     if preview:
         png = os.path.join(out_dir, f"{name}.png")
         write_preview(result, png)
         paths.append(png)
     result.seconds["write"] = _time.perf_counter() - t0
+    return paths
+
+
+def write_products(result: "FrameResult", gbuffer: GBuffer, stems, requests, *, info: FrameInfo | None = None,
+                   compression: str = "dwaa", preview: bool = True, metadata: dict | None = None) -> list[str]:
+    """Write the frame once per RenderProduct: ``stems[i]`` (a path without extension) with the
+    RenderVars ``requests[i]`` (None: every channel); every path written, in order."""
+    paths: list[str] = []
+    for stem, req in zip(stems, requests, strict=True):
+        out_dir, name = os.path.split(stem)
+        paths += write_frame(result, gbuffer, out_dir, name, compression=compression, preview=preview,
+                             metadata=metadata, info=info, requests=req)
     return paths

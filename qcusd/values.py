@@ -369,15 +369,45 @@ class RenderSettings:
 
 
 @dataclass(frozen=True)
+class RenderVarSpec:
+    """A UsdRender.Var of a product's ``orderedVars`` (qcusd.reading.settings)."""
+
+    path: str
+    #: ``sourceName``: the layer or channel it selects (qcusd.exr_channels)
+    source: str
+    #: ``driver:parameters:aov:name`` when authored, else the Var prim's name
+    name: str
+    #: True when the name is ``driver:parameters:aov:name`` (it always names what is written)
+    explicit_name: bool = False
+
+
+@dataclass(frozen=True)
 class RenderProduct:
-    """The shot's UsdRender.Product (the first product of the QcRenderSettingsAPI settings, else
-    of any UsdRender.Settings), as qcusd.batch.naming uses it."""
+    """A UsdRender.Product of the shot's render settings (those with QcRenderSettingsAPI, else
+    any UsdRender.Settings), as qcusd.batch.naming uses it."""
 
     path: str
     #: ``productName`` (its default value) as a string; None when unset or empty
     name: str | None = None
     #: the non-empty ``sourceName`` of each RenderVar in ``orderedVars``, in order
     sources: tuple[str, ...] = ()
+    #: ``productName``'s time samples (time, name), in time order; () when it has none
+    name_samples: tuple[tuple[float, str], ...] = ()
+    #: the RenderVars of ``orderedVars`` with a non-empty sourceName, in order
+    vars: tuple[RenderVarSpec, ...] = ()
+    #: the authored ``resolution`` (the product's, else its settings'), None when unauthored
+    resolution: tuple[int, int] | None = None
+
+    def name_at(self, time: float) -> str | None:
+        """``productName`` at ``time`` as USD evaluates a token: the last sample at or before
+        ``time`` (held), the first sample before it, the default without samples."""
+        if not self.name_samples:
+            return self.name
+        held = self.name_samples[0][1]
+        for t, name in self.name_samples:
+            if t <= time:
+                held = name
+        return held or None
 
 
 # --------------------------------------------------------------------------------------------

@@ -62,7 +62,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
     ==================  ================================================================
     ``obj.A``           coverage weight after holdout: 0 (miss), 1 − c (held out by a proxy
                         in front with coverage c), or 1
-    ``obj.Z``           view depth of the hit (+inf on a miss)
+    ``depth.Z``         view depth of the hit (+inf on a miss)
     ``obj.material``    material index of the hit mesh (−1 on a miss)
     ``objlight.L<i>``   t_i = F(n_L·n_S)[θ0, θ1] × spot-cone × visibility of light i through the
                         CG casters (self-shadow) and the proxy mesh (Ch. 10.2)
@@ -344,7 +344,7 @@ class QcAovIntegrator(mi.SamplingIntegrator):
 
         # --------------------------- Outputs ------------------------------------------------
 
-        out = {"obj.A": weight, "obj.Z": depth, "obj.material": mi.Float(material), "objlight.a": a,
+        out = {"obj.A": weight, "depth.Z": depth, "obj.material": mi.Float(material), "objlight.a": a,
                "qc.rays": rays}
         out.update((f"objlight.L{i}", t) for i, t in enumerate(t_out))
         out.update({"bounce.R": bounce.x, "bounce.G": bounce.y, "bounce.B": bounce.z})

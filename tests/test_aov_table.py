@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from qcusd import aovs
-from qcusd.batch.naming import KNOWN_LAYERS, check_product_layers
-from qcusd.exceptions import QcusdError
+from qcusd.batch.naming import KNOWN_LAYERS
+from qcusd.exr_channels import source_problem
 from qcusd.values import AOVs, Receives
 
 H, W = 3, 4
@@ -41,7 +41,7 @@ def test_every_layer_written_is_in_the_table_in_table_order():
     result, gb = _frame()
     names = list(frame_layers(result, gb))
     assert set(names) == {c for layer in aovs.LAYERS for c in layer.channel_names(2)}
-    order = [n.split(".")[0] for n in names]
+    order = [aovs.layer_of(n).name for n in names]
     assert sorted(set(order), key=order.index) == list(aovs.LAYER_NAMES)
 
 
@@ -68,8 +68,8 @@ def test_precision_and_lossiness_follow_the_table():
 
     from qcusd.output import FULL_FLOAT, LOSSY_LAYERS, write_frame
 
-    assert set(FULL_FLOAT) == {"obj.Z", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z"}
-    assert set(LOSSY_LAYERS) == {"comp", "obj", "refl", "refr"}
+    assert set(FULL_FLOAT) == {"depth.Z", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z"}
+    assert set(LOSSY_LAYERS) == {"rgba", "obj", "refl", "refr"}
     result, gb = _frame()
     with tempfile.TemporaryDirectory() as d:
         exr = write_frame(result, gb, d, "f", compression="dwaa", preview=False)[0]
@@ -78,8 +78,7 @@ def test_precision_and_lossiness_follow_the_table():
     assert set(parts) == {"beauty", "data"}
     for part, chans in parts.items():
         for name, dtype in chans.items():
-            layer, _, ch = name.partition(".")
-            row = aovs.LAYER[layer]
+            row, ch = aovs.layer_of(name), name.rpartition(".")[2]
             assert dtype == (np.float32 if ch in row.full_float else np.float16), name
             assert (part == "beauty") == (row.lossy and ch not in row.full_float), name
 
@@ -92,12 +91,12 @@ def test_integrator_aov_names_agree_with_the_table():
     from qcusd import renderer  # noqa: F401  (registers qc_aov)
 
     integ = mi.load_dict({"type": "qc_aov"})
-    assert integ.aov_names() == aovs.sample_names(0) == ["obj.A", "obj.Z", "obj.material", "objlight.a",
+    assert integ.aov_names() == aovs.sample_names(0) == ["obj.A", "depth.Z", "obj.material", "objlight.a",
                                                                   "bounce.R", "bounce.G", "bounce.B", "qc.rays"]
     assert aovs.sample_names(2)[3:5] == ["objlight.L0", "objlight.L1"]
     # the samples that end in an EXR channel are named like it
     written = {c for layer in aovs.LAYERS for c in layer.channel_names(2)}
-    assert {"obj.A", "obj.Z", "objlight.L0", "objlight.L1", "objlight.a"} <= written
+    assert {"obj.A", "depth.Z", "objlight.L0", "objlight.L1", "objlight.a"} <= written
     assert aovs.WEIGHT == "obj.A" and aovs.RAYS in aovs.sample_names(0)
     # every per-pixel output has an AOVs field
     fields = set(AOVs.__dataclass_fields__)
@@ -109,7 +108,7 @@ def test_reduce_samples_reads_by_name():
     from qcusd.renderer.object_pass import reduce_samples
 
     w = np.float32([[1, 0], [0, 0], [0.5, 1]])
-    cols = {"obj.A": w, "obj.Z": np.float32([[2, 1], [3, 3], [5, 4]]), "obj.material": np.float32([[1, 2], [0, 0],
+    cols = {"obj.A": w, "depth.Z": np.float32([[2, 1], [3, 3], [5, 4]]), "obj.material": np.float32([[1, 2], [0, 0],
             [3, 4]]), "objlight.L0": np.float32([[1, 1], [0, 0], [1, 0]]), "objlight.a": np.ones((3, 2), np.float32),
             "bounce.R": np.float32([[2, 9], [0, 0], [1, 3]]), "bounce.G": np.zeros((3, 2), np.float32),
             "bounce.B": np.ones((3, 2), np.float32), "qc.rays": np.ones((3, 2), np.float32)}
@@ -127,10 +126,11 @@ def test_reduce_samples_reads_by_name():
 def test_known_layers_derive_from_the_table():
     assert KNOWN_LAYERS == aovs.LAYER_NAMES
     assert KNOWN_LAYERS == ("shadow", "ao", "shadowUnder", "aoUnder", "refl", "refr", "fresnel", "thickness", "obj",
-                            "objlight", "bounce", "bleed", "P", "N", "comp")
-    check_product_layers(tuple(f"{name}" for name in KNOWN_LAYERS) + ("fresnel.F", "shadow.L3"))
-    with pytest.raises(QcusdError, match="'beauty'"):
-        check_product_layers(("comp", "beauty"))
+                            "depth", "objlight", "bounce", "bleed", "P", "N", "rgba")
+    lights = ("Sun", "L1", "L2", "Key")
+    assert not [s for s in KNOWN_LAYERS + ("fresnel.F", "shadow.L3", "shadow.Key", "comp", "obj.Z")
+                if source_problem(s, lights)]
+    assert "'beauty'" in source_problem("beauty", lights)
 
 
 def test_table_rows_are_complete():

@@ -457,7 +457,9 @@ def test_render_product_names_and_ordered_vars(tmp_path):
     out = tmp_path / "out"
     assert main(["render", path, "-o", str(out), "--frames", "2", "-q", "--spp", "1"]) == 0
     ch, _ = read_exr(str(out / "renders" / "beauty.0002.exr"))
-    assert sorted(ch) == ["comp.A", "comp.B", "comp.G", "comp.R", "shadow.L0"]
+    # sourceName comp (the composite's old name) writes R, G, B, A; Var "shadow" (sourceName
+    # shadow.L0) writes the channel under the light's name
+    assert sorted(ch) == ["A", "B", "G", "R", "shadow.Sun"]
     assert (out / "renders" / "beauty.0002.png").exists()
 
 

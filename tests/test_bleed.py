@@ -115,6 +115,7 @@ def _ambient_psnr(tmp_path, bleed: bool):
     from qcusd import schema as qc
     from qcusd.cli import main
     from qcusd.evaluate import psnr
+    from qcusd.exr_header import index_channels
     from qcusd.imageio import read_exr, read_image
     from qcusd.imageops import dilate
 
@@ -129,7 +130,7 @@ def _ambient_psnr(tmp_path, bleed: bool):
     assert main(["render", str(folder / "shot.usda"), "-o", str(out), "-q"]) == 0
     comp = read_image(str(out / "sunlit_box.0001.png"), channels=3)
     truth = read_image(os.path.join(SHOT, "truth.png"), channels=3)
-    ch, _ = read_exr(str(out / "sunlit_box.0001.exr"))
+    ch = index_channels(*read_exr(str(out / "sunlit_box.0001.exr")))  # per-light channels by index
     obj = read_image(os.path.join(SHOT, "truth_object_mask.png"))[..., 0] > 0.05
     # the ground the torus darkens only by ambient occlusion (no sun shadow), away from its edge
     # (the torus's own bounce light, off with it, does not reach these pixels)

@@ -13,6 +13,7 @@ from shotkit import REPO
 
 from qcusd.cli import main
 from qcusd.evaluate import evaluate
+from qcusd.exr_header import index_channels
 from qcusd.imageio import read_exr, read_image
 
 SHOT = os.path.join(REPO, "shots", "sunlit_box")
@@ -29,11 +30,14 @@ def test_outputs_and_layers(rendered):
     names = set(os.listdir(rendered))
     assert {"sunlit_box.0001.exr", "sunlit_box.0001.png"} <= names
     assert not any(".tmp" in n for n in names)  # no temporary files left behind
-    channels, header = read_exr(str(rendered / "sunlit_box.0001.exr"))
-    for layer in ("shadow.L0", "ao.A", "obj.R", "obj.G", "obj.B", "obj.A", "obj.Z", "objlight.L0", "objlight.a",
-                  "thickness.C", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z", "comp.R", "comp.G", "comp.B", "comp.A"):
+    written, header = read_exr(str(rendered / "sunlit_box.0001.exr"))
+    assert "shadow.Sun" in written and "objlight.Sun" in written  # the UsdLux light's name
+    channels = index_channels(written, header)
+    for layer in ("shadow.L0", "ao.A", "obj.R", "obj.G", "obj.B", "obj.A", "depth.Z", "objlight.L0", "objlight.a",
+                  "thickness.C", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z", "R", "G", "B", "A"):
         assert layer in channels, layer
-    assert channels["comp.A"].min() == 1.0
+    assert channels["A"].min() == 1.0
+    assert np.all(np.isfinite(channels["depth.Z"]))
 
 
 def test_beats_paste_by_6db_in_the_changed_region(rendered):
@@ -53,7 +57,7 @@ def test_where_the_aovs_change_nothing_the_plate_is_untouched(rendered):
     equal after 8-bit encoding)."""
     comp = read_image(str(rendered / "sunlit_box.0001.png"), channels=3)
     plate = read_image(os.path.join(SHOT, "plate.png"), channels=3)
-    ch, _ = read_exr(str(rendered / "sunlit_box.0001.exr"))
+    ch = index_channels(*read_exr(str(rendered / "sunlit_box.0001.exr")))
     untouched = (ch["shadow.L0"] == 1) & (ch["ao.A"] == 1) & (ch["obj.A"] == 0)
     untouched &= (ch["bleed.R"] == 0) & (ch["bleed.G"] == 0) & (ch["bleed.B"] == 0)
     assert untouched.mean() > 0.5
@@ -70,7 +74,7 @@ def test_anti_aliased_mask_edges_against_the_truth(rendered):
     comp = read_image(str(rendered / "sunlit_box.0001.png"), channels=3)
     truth = read_image(os.path.join(SHOT, "truth.png"), channels=3)
     plate = read_image(os.path.join(SHOT, "plate.png"), channels=3)
-    ch, _ = read_exr(str(rendered / "sunlit_box.0001.exr"))
+    ch = index_channels(*read_exr(str(rendered / "sunlit_box.0001.exr")))
     box = read_matte(os.path.join(SHOT, "box_mask.png"))
     edge = (box > 0.02) & (box < 0.98) & (ch["obj.A"] == 0) & np.any(np.abs(comp - plate) > 0, axis=-1)
     assert "shadowUnder.L0" in ch and "aoUnder.A" in ch

@@ -242,9 +242,10 @@ def test_three_lights_beats_paste_by_6_db(tmp_path, capsys):
     assert gain >= 6.0, (res.row("composite"), res.row("paste"))
     # intersecting shadows: where the plate is already dark in a light (the cylinder's shadows, the
     # outside of the spot cone), the sphere's new shadow of that light alone changes nothing
+    from qcusd.exr_header import index_channels
     from qcusd.imageio import read_exr
 
-    ch, _ = read_exr(str(tmp_path / "three_lights.0001.exr"))
+    ch = index_channels(*read_exr(str(tmp_path / "three_lights.0001.exr")))  # per-light channels by index
     v = [ch[f"shadow.L{i}"] for i in range(3)]
     quiet = (ch["ao.A"] == 1) & (ch["obj.A"] == 0)
     quiet &= np.all([ch[f"bleed.{c}"] == 0 for c in "RGB"], axis=0) if "bleed.R" in ch else True
@@ -259,13 +260,14 @@ def test_three_lights_beats_paste_by_6_db(tmp_path, capsys):
 
 def test_mls_boxes_new_shadows_only_darken_the_table(tmp_path):
     from qcusd.cli import main
+    from qcusd.exr_header import index_channels
     from qcusd.imageio import read_exr, read_image
 
     folder = os.path.join(REPO, "shots", "mls_boxes")
     assert main(["render", os.path.join(folder, "shot.usda"), "-o", str(tmp_path), "-q"]) == 0
     comp = read_image(str(tmp_path / "mls_boxes.0001.png"), channels=3)
     plate = read_image(os.path.join(folder, "plate.png"), channels=3)
-    ch, _ = read_exr(str(tmp_path / "mls_boxes.0001.exr"))
+    ch = index_channels(*read_exr(str(tmp_path / "mls_boxes.0001.exr")))  # per-light channels by index
     table = (ch["obj.A"] == 0) & (read_image(os.path.join(folder, "floor_mask.png"))[..., 0] > 0.5)
     # the 2-light model is monotone here: the table only darkens, but for the ball's own light (bleed)
     from qcusd.composite import linear_to_srgb, srgb_to_linear

@@ -7,7 +7,8 @@
 
 Each shot is rendered in-process (``qcusd render --spp 1 --compression zip``, frame 1 of an
 animated shot), and for every EXR channel (every part) and the preview PNG the SHA-256 of its
-raw pixels is recorded. ``compare`` exits 1 and lists each differing channel with its max
+raw pixels is recorded, keyed by the AOV table's names (``shadow.L0``, ``R``, ``depth.Z``: per-light
+channels by index, an earlier version's ``comp.R``/``obj.Z`` as today's). ``compare`` exits 1 and lists each differing channel with its max
 |difference| when anything changed, 0 when every output is bit-identical.
 """
 
@@ -42,6 +43,7 @@ def fingerprint(shot: str, spp: int = 1) -> dict[str, dict]:
     import numpy as np
 
     from qcusd.cli import main
+    from qcusd.exr_header import index_channels
     from qcusd.imageio import read_exr, read_image
 
     path = os.path.join(REPO, "shots", shot, "shot.usda")
@@ -55,7 +57,7 @@ def fingerprint(shot: str, spp: int = 1) -> dict[str, dict]:
         for name in sorted(os.listdir(out)):
             full = os.path.join(out, name)
             if name.endswith(".exr"):
-                channels, _ = read_exr(full)
+                channels = index_channels(*read_exr(full))
                 for ch, pixels in sorted(channels.items()):
                     a = np.ascontiguousarray(pixels)
                     prints[f"{name}:{ch}"] = {"sha256": hashlib.sha256(a.tobytes()).hexdigest(),
@@ -65,6 +67,19 @@ def fingerprint(shot: str, spp: int = 1) -> dict[str, dict]:
                 prints[name] = {"sha256": hashlib.sha256(a.tobytes()).hexdigest(), "shape": list(a.shape),
                                 "pixels": a}
     return prints
+
+
+def _table_names(prints: dict | None) -> dict | None:
+    """A recorded shot's fingerprints with an earlier version's channel names as today's."""
+    from qcusd.exr_header import index_channels
+
+    if prints is None:
+        return None
+    out = {}
+    for key, value in prints.items():
+        name, sep, ch = key.partition(":")
+        out[f"{name}{sep}{next(iter(index_channels({ch: 0}, {})))}" if sep else key] = value
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     changed = 0
     for shot in shots:
-        before = recorded["shots"].get(shot)
+        before = _table_names(recorded["shots"].get(shot))
         if before is None:
             print(f"{shot}: not in {args.checksums}")
             changed += 1

@@ -27,7 +27,7 @@ from ..imageio import EXR_COMPRESSIONS, atomic_path
 from .executors import InProcess, is_worker_death, make_executor
 from ..limits import MAX_FRAMES, MAX_WORKERS
 from ..vocabulary import MAX_SAMPLES
-from .naming import check_product_layers, output_stems, product_layers, product_problems
+from .naming import product_problems, product_requests, product_stems
 from .outputs import OutputError, check_output_folder
 from .progress import Progress
 from .sidecar import check_frame, settings_hash, shot_hash
@@ -133,23 +133,27 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     _check_plates(shot, times)
     # absolute and resolved: remote Dask workers resolve relative paths against their own folder
     out_dir = check_output_folder(opts.out_dir, os.path.join("out", shot.name))
-    stems = output_stems(shot, out_dir, times, allow_absolute=opts.allow_absolute_output)
+    problems = product_problems(shot)
+    if problems:
+        raise QcusdError(problems[0])
+    # every product is written; the first one's stems key the frame (sidecar, resume, summary)
+    all_stems = product_stems(shot, out_dir, times, allow_absolute=opts.allow_absolute_output)
+    stems = all_stems[0]
+    extra = {t: tuple(s[t] for s in all_stems[1:]) for t in times} if len(all_stems) > 1 else {}
     summary_path = os.path.join(out_dir, f"{shot.name}.summary.json")
     if os.path.lexists(summary_path) and not os.path.isfile(summary_path):
         raise OutputError(f"-o {out_dir}: {summary_path} is not a file (expected the batch summary's name free "
                           "or a file)")
     settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
                 "qcusd": __version__}
-    problems = product_problems(shot)
-    if problems:
-        raise QcusdError(problems[0])
-    layers = product_layers(shot)
-    check_product_layers(layers)
+    # one entry per product (None: every channel); no product: the default names, every channel
+    requests = tuple(product_requests(p) for p in shot.products) or (None,)
     job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
-                  opts.compression, bool(opts.preview), layers=layers)
+                  opts.compression, bool(opts.preview), requests=requests)
 
     def files_of(t):
-        return [stems[t] + ".exr"] + ([stems[t] + ".png"] if opts.preview else [])
+        return [f for stem in (stems[t],) + extra.get(t, ())
+                for f in [stem + ".exr"] + ([stem + ".png"] if opts.preview else [])]
 
     def complete(t) -> str | None:
         return check_frame(stems[t], frame=t, shot_digest=job.shot_hash, settings_digest=job.settings_hash,
@@ -186,16 +190,17 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
             if executor is not None:
                 job = replace(job, threads=executor.threads)
             for t in todo:
-                _remove_stale_temporaries(stems[t])
+                for stem in (stems[t],) + extra.get(t, ()):
+                    _remove_stale_temporaries(stem)
             if todo:
-                _run(executor, job, todo, stems, opts, records, failed, complete, err)
+                _run(executor, job, todo, stems, opts, records, failed, complete, err, extra)
             finished = True
         finally:
             backend = (executor.name, executor.workers) if executor is not None else ("nothing to render", 0)
             if executor is not None:  # interrupted (Ctrl-C, SIGTERM), the output folder failed: stop the workers now
                 executor.shutdown(abort=not finished)
             if not finished:  # what the stopped workers were writing
-                remove_temporaries(stems[t] for t in todo if t not in records)
+                remove_temporaries(stem for t in todo if t not in records for stem in (stems[t],) + extra.get(t, ()))
         raise_if_stopped()  # a stop swallowed during the last frames or the pool's shutdown
         total = _time.perf_counter() - t_start
         summary = _summary(path, shot_name, job, backend, times, records, failed, total)
@@ -228,7 +233,7 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
 
 
 def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOptions, records: dict,
-         failed: dict, complete, err) -> None:
+         failed: dict, complete, err, extra: dict | None = None) -> None:
     from ..cli import raise_if_stopped
 
     workers = executor.workers
@@ -244,6 +249,7 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
     suspects: deque[float] = deque()
     generation = 0
     bar = Progress(len(todo), opts.progress, stream=err)
+    extra = extra or {}
 
     def give_up_or_retry(t: float, reason: str, counter: dict, again: deque, item) -> None:
         counter[t] += 1
@@ -259,7 +265,7 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
 
     def submit(frames: list[float], alone: bool) -> None:
         nonlocal generation
-        task = ChunkTask(job, [(t, stems[t]) for t in frames])
+        task = ChunkTask(job, [(t, stems[t]) for t in frames], {t: extra[t] for t in frames if t in extra})
         try:
             fut = executor.submit(render_chunk, task)
         except Exception as exc:  # a broken pool refuses new work

@@ -48,13 +48,17 @@ class ShotJob:
     compression: str = "dwaa"
     preview: bool = True
     threads: int | None = None  # Dr.Jit threads per worker process (None: its default, all cores)
-    layers: tuple[str, ...] | None = None  # the RenderProduct's orderedVars (None: every layer)
+    #: every RenderProduct's RenderVars (qcusd.exr_channels.VarRequest; None: every channel), one
+    #: entry per product, the first written to the frame's stem, the others to ChunkTask.extra
+    requests: tuple = (None,)
 
 
 @dataclass
 class ChunkTask:
     job: ShotJob
     frames: list[tuple[float, str]] = field(default_factory=list)  # (time code, output stem)
+    #: the output stems of the other RenderProducts, per time code
+    extra: dict[float, tuple[str, ...]] = field(default_factory=dict)
 
 
 def worker_id() -> str:
@@ -137,9 +141,11 @@ def _test_hooks_hold(time: float) -> None:
         _time.sleep(0.1)
 
 
-def render_frame(job: ShotJob, time: float, stem: str) -> dict:
-    """Render, write and sidecar one frame; a record (never raises for a failing frame)."""
-    from ..output import write_frame
+def render_frame(job: ShotJob, time: float, stem: str, extra: tuple[str, ...] = ()) -> dict:
+    """Render, write and sidecar one frame (``extra``: the other products' stems); a record
+    (never raises for a failing frame)."""
+    from ..output import write_products
+    from .naming import frame_info
     from .sidecar import sidecar_path, write_sidecar
 
     t0 = _time.perf_counter()
@@ -156,10 +162,11 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
         ctx = shot_context(job, time)
         t1 = _time.perf_counter()
         result = ctx.render(time)
-        out_dir, name = os.path.split(stem)
         with _writing(stem, time):
-            paths = write_frame(result, ctx.gbuffer, out_dir, name, compression=job.compression,
-                                preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers)
+            info = frame_info(ctx.current, time, job.path)
+            paths = write_products(result, ctx.gbuffer, (stem,) + tuple(extra), job.requests, info=info,
+                                   compression=job.compression, preview=job.preview,
+                                   metadata={"qcusd:shotHash": job.shot_hash})
             seconds = dict(result.seconds)
             if fresh:
                 seconds["setup"] = t1 - t0
@@ -187,7 +194,7 @@ def render_chunk(task: ChunkTask) -> list[dict]:
     records = []
     with _LOCK:
         for t, stem in task.frames:
-            records.append(render_frame(task.job, t, stem))
+            records.append(render_frame(task.job, t, stem, task.extra.get(t, ())))
             if records[-1].get("fault"):
                 break
     return records

@@ -1,5 +1,6 @@
-"""The plate camera (QcPlate's qc:camera, a UsdGeom.Camera) as a pinhole projection at the
-plate's size; a camera looking down −Z from the origin when there is none or it is unusable."""
+"""The plate camera (QcPlate's qc:camera, else the UsdRender.Settings' ``camera``; a
+UsdGeom.Camera) as a pinhole projection at the plate's size; the book's camera looking down −Z
+when there is none or it is unusable."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..values import Camera
 from .animation import note_animated
 from .context import ReadContext
 from .plate import Plate
+from .settings import settings_camera_rel
 
 from pxr import Tf, UsdGeom  # noqa: E402  (after qcusd registers schemas)
 
@@ -21,6 +23,10 @@ def read_camera(ctx: ReadContext, plate: Plate | None) -> Camera | None:
         return None
     prim = ctx.stage.GetPrimAtPath(plate.prim)
     rel = qc.Plate(prim).GetCameraRel()
+    if not rel.GetForwardedTargets():  # unset: the render settings' camera, as a renderer would use
+        settings = settings_camera_rel(ctx.stage)
+        if settings is not None and settings.GetForwardedTargets():
+            rel, prim = settings, settings.GetPrim()
     targets = ctx.targets(rel, prim, expect="a UsdGeom.Camera")
     if not targets:
         return plate_camera(None, plate.width, plate.height, ctx.tc)

@@ -1,12 +1,14 @@
 """Render settings (QcRenderSettingsAPI on a UsdRender.Settings prim): sample counts, AO radius,
 seed, spp, mirror lights and bounce light; the defaults when no prim has the API. And the
-UsdRender.Product that names the outputs (:func:`read_product`), with the targets of
-``products`` and ``orderedVars`` that are of the wrong kind (:func:`product_problems`)."""
+UsdRender.Products that name the outputs (:func:`read_products`: every product of the settings
+qcusd renders with, their RenderVars, time-sampled productNames), with the targets of
+``products`` and ``orderedVars`` that are of the wrong kind and what of those settings qcusd
+cannot honour (:func:`product_problems`)."""
 
 from __future__ import annotations
 
 from .. import schema as qc
-from ..values import RenderProduct, RenderSettings
+from ..values import RenderProduct, RenderSettings, RenderVarSpec
 from .context import ReadContext
 
 from pxr import Usd, UsdRender  # noqa: E402  (after qcusd registers schemas)
@@ -32,23 +34,152 @@ def read_settings(ctx: ReadContext, prims) -> RenderSettings:
     return RenderSettings()
 
 
-def read_product(stage: Usd.Stage) -> RenderProduct | None:
-    """The first product of the QcRenderSettingsAPI settings, else of any UsdRender.Settings."""
+#: what qcusd writes, for the UsdRender attributes it checks
+SUPPORTED_PRODUCT_TYPES = ("raster",)
+SUPPORTED_SOURCE_TYPES = ("raw",)  # a qcusd layer or channel name (qcusd.exr_channels)
+#: floating-point dataTypes (the channel precision itself follows the AOV table)
+FLOAT_DATA_TYPES = ("float", "half", "double", "float2", "float3", "float4", "half2", "half3", "half4",
+                    "double2", "double3", "double4", "color3f", "color3h", "color3d", "color4f", "color4h",
+                    "color4d", "point3f", "point3h", "point3d", "vector3f", "vector3h", "vector3d", "normal3f",
+                    "normal3h", "normal3d", "texCoord2f", "texCoord3f")
+AOV_NAME = "driver:parameters:aov:name"
+
+
+def _settings_prims(stage: Usd.Stage) -> list[Usd.Prim]:
+    """Every UsdRender.Settings, those with QcRenderSettingsAPI first."""
     settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
     settings.sort(key=lambda p: not bool(qc.RenderSettingsAPI(p)))
-    for prim in settings:
-        for target in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets():
-            product = UsdRender.Product(stage.GetPrimAtPath(target))
-            if product:
-                name = product.GetProductNameAttr().Get()
-                sources = []
-                for var_path in product.GetOrderedVarsRel().GetForwardedTargets():
-                    var = UsdRender.Var(stage.GetPrimAtPath(var_path))
-                    source = var.GetSourceNameAttr().Get() if var else None
-                    if source:
-                        sources.append(str(source))
-                return RenderProduct(str(product.GetPath()), str(name) if name else None, tuple(sources))
+    return settings
+
+
+def _used_settings(stage: Usd.Stage) -> tuple[Usd.Prim | None, list[UsdRender.Product]]:
+    """The settings qcusd renders with (the first with a product, QcRenderSettingsAPI first;
+    else the first settings at all) and its products, in ``products`` order."""
+    prims = _settings_prims(stage)
+    for prim in prims:
+        products = [UsdRender.Product(stage.GetPrimAtPath(t))
+                    for t in UsdRender.Settings(prim).GetProductsRel().GetForwardedTargets()]
+        products = [p for p in products if p]
+        if products:
+            return prim, products
+    return (prims[0] if prims else None), []
+
+
+def _vars(stage: Usd.Stage, product: UsdRender.Product) -> list[UsdRender.Var]:
+    out = []
+    for var_path in product.GetOrderedVarsRel().GetForwardedTargets():
+        var = UsdRender.Var(stage.GetPrimAtPath(var_path))
+        if var:
+            out.append(var)
+    return out
+
+
+def _var_spec(var: UsdRender.Var) -> RenderVarSpec | None:
+    source = var.GetSourceNameAttr().Get()
+    if not source:
+        return None
+    aov = var.GetPrim().GetAttribute(AOV_NAME)
+    value = aov.Get() if aov and aov.HasAuthoredValue() else None
+    explicit = isinstance(value, str) and bool(value)
+    return RenderVarSpec(str(var.GetPath()), str(source), str(value) if explicit else var.GetPrim().GetName(),
+                         explicit)
+
+
+def _product(stage: Usd.Stage, settings: Usd.Prim, product: UsdRender.Product) -> RenderProduct:
+    attr = product.GetProductNameAttr()
+    name = attr.Get()
+    samples = tuple((float(t), str(attr.Get(t) or "")) for t in attr.GetTimeSamples())
+    specs = tuple(v for v in (_var_spec(var) for var in _vars(stage, product)) if v is not None)
+    resolution = None
+    for res in (product.GetResolutionAttr(), UsdRender.Settings(settings).GetResolutionAttr()):
+        if res.HasAuthoredValue():
+            value = res.Get()
+            resolution = (int(value[0]), int(value[1])) if value is not None else None
+            break
+    return RenderProduct(str(product.GetPath()), str(name) if name else None, tuple(v.source for v in specs),
+                         samples, specs, resolution)
+
+
+def read_products(stage: Usd.Stage) -> list[RenderProduct]:
+    """Every product of the settings qcusd renders with (QcRenderSettingsAPI first), in order."""
+    settings, products = _used_settings(stage)
+    return [_product(stage, settings, p) for p in products]
+
+
+def read_product(stage: Usd.Stage) -> RenderProduct | None:
+    """The first product of the QcRenderSettingsAPI settings, else of any UsdRender.Settings."""
+    products = read_products(stage)
+    return products[0] if products else None
+
+
+def settings_camera_rel(stage: Usd.Stage):
+    """The ``camera`` relationship of the settings qcusd renders with (None without settings):
+    the plate camera when ``QcPlate.qc:camera`` is unset (qcusd.reading.camera)."""
+    settings, _ = _used_settings(stage)
+    return UsdRender.Settings(settings).GetCameraRel() if settings is not None else None
+
+
+def _plate_camera(stage: Usd.Stage) -> tuple[str, str | None] | None:
+    """(where, target) of the camera qcusd renders through: the first QcPlate's ``qc:camera``,
+    else the settings' ``camera`` (target None when neither is set); None without a plate."""
+    for prim in stage.Traverse():
+        plate = qc.Plate(prim)
+        if plate:
+            rel = plate.GetCameraRel()
+            targets = rel.GetForwardedTargets()
+            if targets:
+                return f"<{prim.GetPath()}>.{rel.GetName()}", str(targets[0])
+            settings = settings_camera_rel(stage)
+            cams = settings.GetForwardedTargets() if settings is not None else []
+            if cams:
+                return f"<{settings.GetPrim().GetPath()}>.camera (QcPlate.qc:camera is unset)", str(cams[0])
+            return f"<{prim.GetPath()}>.{rel.GetName()}", None
     return None
+
+
+def settings_problems(stage: Usd.Stage) -> list[str]:
+    """What of the settings qcusd renders with it cannot honour, one message each: a productType
+    other than raster, a RenderVar's sourceType other than raw or a non-float dataType, a
+    pixelAspectRatio other than 1 or a dataWindowNDC other than the whole frame, and a camera
+    (of the settings or a product) other than the one qcusd renders through (the plate's
+    ``qc:camera``, else the settings' ``camera``, which is then honoured). (A resolution other
+    than the plate's needs the plate's size: qcusd.batch.naming checks it.)"""
+    settings, products = _used_settings(stage)
+    if settings is None:
+        return []
+    out = []
+    plate_cam = _plate_camera(stage)
+    for base in [UsdRender.Settings(settings)] + products:
+        where = f"<{base.GetPath()}>"
+        par = base.GetPixelAspectRatioAttr()
+        if par.HasAuthoredValue() and par.Get() != 1.0:
+            out.append(f"{where}.pixelAspectRatio: {par.Get():g} (expected 1: qcusd renders the plate's square "
+                       "pixels)")
+        ndc = base.GetDataWindowNDCAttr()
+        if ndc.HasAuthoredValue() and tuple(ndc.Get()) != (0.0, 0.0, 1.0, 1.0):
+            out.append(f"{where}.dataWindowNDC: {tuple(ndc.Get())} (expected (0, 0, 1, 1): qcusd renders the "
+                       "whole plate; crop the EXR afterwards)")
+        cams = base.GetCameraRel().GetForwardedTargets()
+        if cams and plate_cam is not None and str(cams[0]) != plate_cam[1]:
+            plate_where, target = plate_cam
+            has = f"<{target}>" if target else "unset (the book's orthographic camera)"
+            out.append(f"{where}.camera: <{cams[0]}> is not the plate camera ({plate_where} is {has}; expected "
+                       "the same camera: qcusd renders through the plate's, or leave one of them unset)")
+    for product in products:
+        ptype = product.GetProductTypeAttr().Get()
+        if ptype not in SUPPORTED_PRODUCT_TYPES:
+            out.append(f"<{product.GetPath()}>.productType: {str(ptype)!r} (expected one of "
+                       f"{', '.join(SUPPORTED_PRODUCT_TYPES)}: qcusd writes scanline EXRs)")
+        for var in _vars(stage, product):
+            stype = var.GetSourceTypeAttr().Get()
+            if stype not in SUPPORTED_SOURCE_TYPES:
+                out.append(f"<{var.GetPath()}>.sourceType: {str(stype)!r} (expected one of "
+                           f"{', '.join(SUPPORTED_SOURCE_TYPES)}: the sourceName is a qcusd layer or channel)")
+            dtype = var.GetDataTypeAttr().Get()
+            if str(dtype) not in FLOAT_DATA_TYPES:
+                out.append(f"<{var.GetPath()}>.dataType: {str(dtype)!r} (expected a floating-point type such as "
+                           "float, half, color3f, color4f: qcusd writes half and float channels)")
+    return out
 
 
 def product_problems(stage: Usd.Stage) -> list[str]:
@@ -68,4 +199,4 @@ def product_problems(stage: Usd.Stage) -> list[str]:
             if not tp or not tp.IsA(want):
                 kind = "does not exist" if not tp else f"is a {tp.GetTypeName() or 'typeless prim'}"
                 out.append(f"<{prim.GetPath()}>.{rel.GetName()}: target <{target}> {kind} (expected a {kind_name})")
-    return out
+    return out + settings_problems(stage)

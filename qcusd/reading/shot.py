@@ -32,7 +32,7 @@ from .metadata import check_stage_metadata, read_frames, time_code_range
 from .objects import CGObject, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
 from .proxies import read_proxies
-from .settings import product_problems, read_product, read_settings
+from .settings import product_problems, read_products, read_settings
 from .shadow_models import note_unused_lights, read_shadow_model
 from .validation import check_properties
 
@@ -68,6 +68,8 @@ class Shot(LightViews):
     checked: frozenset | None = field(default=None, repr=False)
     #: the UsdRender.Product that names the outputs (qcusd.batch.naming), or None
     product: RenderProduct | None = None
+    #: every product of those render settings (``product`` first): each is written
+    products: list[RenderProduct] = field(default_factory=list)
     #: targets of UsdRender ``products``/``orderedVars`` of the wrong kind, as messages
     #: (reported by ``check`` and ``render`` where they check the outputs, not by the reader)
     product_problems: list[str] = field(default_factory=list)
@@ -162,9 +164,11 @@ def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checke
     proxies = read_proxies(ctx, prims, camera, sm_index)
     materials, objects, mat_of_mesh = read_objects(ctx, prims, sm_index)
     settings = read_settings(ctx, prims)
+    products = read_products(stage)
     name = os.path.splitext(os.path.basename(ctx.path))[0]
     if name == "shot":  # shots/<name>/shot.usda -> <name>
         name = os.path.basename(os.path.dirname(os.path.abspath(ctx.path))) or name
     return Shot(ctx.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
                 settings, ctx.frames, ctx.problems, ctx.stage, mat_of_mesh, ctx.animated, ctx.time,
-                frozenset(ctx.bad_attrs), read_product(stage), product_problems(stage), time_code_range(stage))
+                frozenset(ctx.bad_attrs), products[0] if products else None, products, product_problems(stage),
+                time_code_range(stage))

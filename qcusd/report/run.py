@@ -8,6 +8,7 @@ import numpy as np
 
 from qcusd import aovs
 from qcusd.exceptions import QcusdError
+from qcusd.exr_header import index_channels
 
 from .consistency import (
     predicted_change,
@@ -36,14 +37,14 @@ def _from_exr(path: str, shape):
     """The layers the report needs from an EXR qcusd wrote (channel names from the AOV table)."""
     from qcusd.imageio import read_exr
 
-    ch, _ = read_exr(path)
+    ch = index_channels(*read_exr(path))  # per-light channels by index (shadow.Sun → shadow.L0)
     c = aovs.channel
-    need = [c("comp", x) for x in "RGB"] + [c("ao", "A")] + [c("obj", x) for x in "RGBA"]
+    need = [c("rgba", x) for x in "RGB"] + [c("ao", "A")] + [c("obj", x) for x in "RGBA"]
     missing = [n for n in need if n not in ch]
     if missing:
         raise QcusdError(f"{path}: no {', '.join(missing)} (expected an EXR written by qcusd render with every "
                          "layer: a RenderProduct's orderedVars may have left them out)")
-    comp_r = ch[c("comp", "R")]
+    comp_r = ch[c("rgba", "R")]
     if comp_r.shape != shape:
         raise QcusdError(f"{path}: {comp_r.shape[1]}x{comp_r.shape[0]} (expected the plate's "
                          f"{shape[1]}x{shape[0]})")
@@ -52,7 +53,7 @@ def _from_exr(path: str, shape):
         n = aovs.light_count(ch, layer)
         return np.stack([ch[c(layer, f"L{i}")] for i in range(n)]) if n else np.zeros((0,) + shape, np.float32)
 
-    comp = np.stack([ch[c("comp", x)] for x in "RGB"], -1)
+    comp = np.stack([ch[c("rgba", x)] for x in "RGB"], -1)
     obj = np.stack([ch[c("obj", x)] for x in "RGBA"], -1)
     extra = _extra_tiles({k: (np.stack([ch[c(k, x)] for x in "RGB"], -1) if c(k, "R") in ch else None)
                           for k in ("refl", "refr")} | {"fresnel": ch.get(c("fresnel", "F")),
