@@ -250,9 +250,15 @@ def test_exr_read_back_with_openimageio(tmp_path, compression):
         assert spec.getattribute("qcusd:shot") == "/shots/a/shot.usda"
         assert spec.getattribute("qcusd:time") == 7.0
         assert json.loads(spec.getattribute(aovs.LIGHTS_ATTRIBUTE)) == {"L0": "Sun", "L1": "Lamp"}
-    # qcusd's own reader maps the light channels back to their indices
+    # qcusd's own reader maps the light channels back to their indices, and qcusd eval finds them
     chans, header = read_exr(exr)
     assert "shadow.L1" in index_channels(chans, header)
+    from qcusd.evaluate import _load_rgb, geometry_from_exr
+
+    geometry = geometry_from_exr(exr)
+    assert geometry.shadow.shape == (2, H, W)
+    np.testing.assert_allclose(geometry.shadow[1], result.aovs.shadow[1], atol=1e-3)
+    np.testing.assert_allclose(_load_rgb(exr), result.comp[..., :3], atol=2e-3)
 
 
 def test_far_value_without_a_finite_far_clip(tmp_path):

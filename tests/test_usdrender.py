@@ -153,8 +153,29 @@ def test_time_sampled_product_names_and_every_product_written(tmp_path):
         assert np.all(np.isfinite(chans["depth.Z"]))
         assert "shadow.L0" in index_channels(chans, header)
         assert (out / f"aovs.{t:04d}.png").exists() and (out / "beauty" / f"frame_{t}.png").exists()
-    # the first product keys the frame: --resume finds it complete
+    # the first product's sidecar lists every product's files: --resume finds the frames complete
+    # and renders nothing; with one product's file gone it renders that frame again
+    written = {p: p.stat().st_mtime_ns for p in out.rglob("*.exr")}
     assert main(["render", path, "-o", str(out), "-q", "--spp", "1", "--resume"]) == 0
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*.exr")} == written
+    (out / "aovs.0002.exr").unlink()
+    assert main(["render", path, "-o", str(out), "-q", "--spp", "1", "--resume"]) == 0
+    assert (out / "aovs.0002.exr").exists()
+    assert (out / "beauty" / "frame_1.exr").stat().st_mtime_ns == written[out / "beauty" / "frame_1.exr"]
+
+
+def test_product_names_that_collide_are_a_check_problem(tmp_path, capsys):
+    path = make_shot(str(tmp_path / "s"))
+    stage = edit(path)
+    stage.SetStartTimeCode(1)
+    stage.SetEndTimeCode(3)
+    attr = _product(stage, "A").CreateProductNameAttr()
+    attr.Set("a.exr", 1)
+    attr.Set("b.exr", 3)  # frames 1 and 2 both get a.exr
+    _product(stage, "B", product_name="b.exr")  # and product B's frame 3 would be b.0003, not b.exr
+    stage.GetRootLayer().Save()
+    code, err = _check(path, capsys)
+    assert code == 2 and "</Render/Products/A>.productName: frames do not get distinct output names" in err
 
 
 # USD's value resolution: a sample holds until the next, the first holds before it, samples win
