@@ -78,6 +78,38 @@ def test_unsupported_settings_are_check_problems_naming_the_attribute(tmp_path, 
     assert len(capsys.readouterr().err.splitlines()) == 1 and not out.exists()
 
 
+def test_wrongly_typed_usdrender_attributes_are_problems_not_tracebacks(tmp_path, capsys):
+    path = make_shot(str(tmp_path / "s"))
+    stage = edit(path)
+    _product(stage, "P", [("v", "ao")])
+    layer = stage.GetRootLayer()  # authored in the layer: USD refuses to set a mistyped value
+
+    def author(prim, name, type_name, value, time=None):
+        spec = Sdf.AttributeSpec(layer.GetPrimAtPath(prim), name, type_name)
+        if time is None:
+            spec.default = value
+        else:
+            layer.SetTimeSample(spec.path, time, value)
+
+    author("/Render/Products/P", "resolution", Sdf.ValueTypeNames.String, "big")
+    author("/Render/Products/P", "pixelAspectRatio", Sdf.ValueTypeNames.String, "x")
+    author("/Render/Products/P", "productName", Sdf.ValueTypeNames.Int, 5, 2.0)
+    author("/Render/Vars/v", "driver:parameters:aov:name", Sdf.ValueTypeNames.Int, 7)
+    author("/Render/Vars/v", "dataType", Sdf.ValueTypeNames.Float, 1.0)
+    stage.GetRootLayer().Save()
+    code, err = _check(path, capsys)
+    assert code == 2
+    for want in ("</Render/Products/P>.resolution: authored as string (expected int2)",
+                 "</Render/Products/P>.pixelAspectRatio: authored as string (expected float)",
+                 "</Render/Products/P>.productName: authored as int (at time 2) (expected token or string)",
+                 "</Render/Vars/v>.driver:parameters:aov:name: authored as int (expected string or token)",
+                 "</Render/Vars/v>.dataType: authored as float (expected token)"):
+        assert want in err, (want, err)
+    assert "Traceback" not in err
+    out = tmp_path / "out"
+    assert main(["render", path, "-o", str(out), "-q"]) == 2 and not out.exists()
+
+
 def test_supported_values_are_no_problem(tmp_path, capsys):
     path = make_shot(str(tmp_path / "s"))
     stage = edit(path)

@@ -11,7 +11,7 @@ from .. import schema as qc
 from ..values import RenderProduct, RenderSettings, RenderVarSpec
 from .context import ReadContext
 
-from pxr import Usd, UsdRender  # noqa: E402  (after qcusd registers schemas)
+from pxr import Gf, Usd, UsdRender  # noqa: E402  (after qcusd registers schemas)
 
 
 def read_settings(ctx: ReadContext, prims) -> RenderSettings:
@@ -43,6 +43,32 @@ FLOAT_DATA_TYPES = ("float", "half", "double", "float2", "float3", "float4", "ha
                     "color4d", "point3f", "point3h", "point3d", "vector3f", "vector3h", "vector3d", "normal3f",
                     "normal3h", "normal3d", "texCoord2f", "texCoord3f")
 AOV_NAME = "driver:parameters:aov:name"
+#: the value types qcusd accepts for the UsdRender attributes it reads (their schema's, and
+#: string/token where DCCs write either)
+_TYPES = {"productName": ("token", "string"), "productType": ("token",), "resolution": ("int2",),
+          "pixelAspectRatio": ("float",), "dataWindowNDC": ("float4",), "sourceName": ("string", "token"),
+          "sourceType": ("token",), "dataType": ("token",), AOV_NAME: ("string", "token")}
+_PYTHON = {"token": str, "string": str, "float": float, "int2": Gf.Vec2i, "float4": Gf.Vec4f}
+
+
+def _get(attr, problems: list[str] | None = None, time=None):
+    """``attr``'s value (at ``time``, default its default), or None when it is authored with
+    another value type than :data:`_TYPES` allows (a message appended to ``problems``): a shot
+    is untrusted, and a ``string resolution`` must not reach int(). (USD reports the schema's
+    type for such an attribute, so the value's own type is what is checked.)"""
+    if not attr:
+        return None
+    value = attr.Get() if time is None else attr.Get(time)
+    allowed = _TYPES[attr.GetName()]
+    if value is None or isinstance(value, tuple(_PYTHON[t] for t in allowed)):
+        return value
+    if problems is not None:
+        stack = attr.GetPropertyStack()
+        authored = str(stack[0].typeName) if stack else type(value).__name__
+        at = "" if time is None else f" (at time {time:g})"
+        problems.append(f"<{attr.GetPrim().GetPath()}>.{attr.GetName()}: authored as {authored}{at} "
+                        f"(expected {' or '.join(allowed)})")
+    return None
 
 
 def _settings_prims(stage: Usd.Stage) -> list[Usd.Prim]:
@@ -75,11 +101,11 @@ def _vars(stage: Usd.Stage, product: UsdRender.Product) -> list[UsdRender.Var]:
 
 
 def _var_spec(var: UsdRender.Var) -> RenderVarSpec | None:
-    source = var.GetSourceNameAttr().Get()
+    source = _get(var.GetSourceNameAttr())
     if not source:
         return None
     aov = var.GetPrim().GetAttribute(AOV_NAME)
-    value = aov.Get() if aov and aov.HasAuthoredValue() else None
+    value = _get(aov) if aov and aov.HasAuthoredValue() else None
     explicit = isinstance(value, str) and bool(value)
     return RenderVarSpec(str(var.GetPath()), str(source), str(value) if explicit else var.GetPrim().GetName(),
                          explicit)
@@ -87,13 +113,13 @@ def _var_spec(var: UsdRender.Var) -> RenderVarSpec | None:
 
 def _product(stage: Usd.Stage, settings: Usd.Prim, product: UsdRender.Product) -> RenderProduct:
     attr = product.GetProductNameAttr()
-    name = attr.Get()
-    samples = tuple((float(t), str(attr.Get(t) or "")) for t in attr.GetTimeSamples())
+    name = _get(attr)
+    samples = tuple((float(t), str(_get(attr, time=t) or "")) for t in attr.GetTimeSamples())
     specs = tuple(v for v in (_var_spec(var) for var in _vars(stage, product)) if v is not None)
     resolution = None
     for res in (product.GetResolutionAttr(), UsdRender.Settings(settings).GetResolutionAttr()):
         if res.HasAuthoredValue():
-            value = res.Get()
+            value = _get(res)
             resolution = (int(value[0]), int(value[1])) if value is not None else None
             break
     return RenderProduct(str(product.GetPath()), str(name) if name else None, tuple(v.source for v in specs),
@@ -151,14 +177,14 @@ def settings_problems(stage: Usd.Stage) -> list[str]:
     plate_cam = _plate_camera(stage)
     for base in [UsdRender.Settings(settings)] + products:
         where = f"<{base.GetPath()}>"
-        par = base.GetPixelAspectRatioAttr()
-        if par.HasAuthoredValue() and par.Get() != 1.0:
-            out.append(f"{where}.pixelAspectRatio: {par.Get():g} (expected 1: qcusd renders the plate's square "
-                       "pixels)")
-        ndc = base.GetDataWindowNDCAttr()
-        if ndc.HasAuthoredValue() and tuple(ndc.Get()) != (0.0, 0.0, 1.0, 1.0):
-            out.append(f"{where}.dataWindowNDC: {tuple(ndc.Get())} (expected (0, 0, 1, 1): qcusd renders the "
-                       "whole plate; crop the EXR afterwards)")
+        _get(base.GetResolutionAttr(), out)  # its value: qcusd.batch.naming, against the plate's size
+        par = _get(base.GetPixelAspectRatioAttr(), out)
+        if par is not None and par != 1.0:
+            out.append(f"{where}.pixelAspectRatio: {par:g} (expected 1: qcusd renders the plate's square pixels)")
+        ndc = _get(base.GetDataWindowNDCAttr(), out)
+        if ndc is not None and tuple(ndc) != (0.0, 0.0, 1.0, 1.0):
+            out.append(f"{where}.dataWindowNDC: {tuple(ndc)} (expected (0, 0, 1, 1): qcusd renders the whole "
+                       "plate; crop the EXR afterwards)")
         cams = base.GetCameraRel().GetForwardedTargets()
         if cams and plate_cam is not None and str(cams[0]) != plate_cam[1]:
             plate_where, target = plate_cam
@@ -166,17 +192,24 @@ def settings_problems(stage: Usd.Stage) -> list[str]:
             out.append(f"{where}.camera: <{cams[0]}> is not the plate camera ({plate_where} is {has}; expected "
                        "the same camera: qcusd renders through the plate's, or leave one of them unset)")
     for product in products:
-        ptype = product.GetProductTypeAttr().Get()
-        if ptype not in SUPPORTED_PRODUCT_TYPES:
+        name = product.GetProductNameAttr()
+        for t in [None] + list(name.GetTimeSamples()):
+            _get(name, out, t)
+        ptype = _get(product.GetProductTypeAttr(), out)
+        if ptype is not None and ptype not in SUPPORTED_PRODUCT_TYPES:
             out.append(f"<{product.GetPath()}>.productType: {str(ptype)!r} (expected one of "
                        f"{', '.join(SUPPORTED_PRODUCT_TYPES)}: qcusd writes scanline EXRs)")
         for var in _vars(stage, product):
-            stype = var.GetSourceTypeAttr().Get()
-            if stype not in SUPPORTED_SOURCE_TYPES:
+            _get(var.GetSourceNameAttr(), out)
+            aov = var.GetPrim().GetAttribute(AOV_NAME)
+            if aov:
+                _get(aov, out)
+            stype = _get(var.GetSourceTypeAttr(), out)
+            if stype is not None and stype not in SUPPORTED_SOURCE_TYPES:
                 out.append(f"<{var.GetPath()}>.sourceType: {str(stype)!r} (expected one of "
                            f"{', '.join(SUPPORTED_SOURCE_TYPES)}: the sourceName is a qcusd layer or channel)")
-            dtype = var.GetDataTypeAttr().Get()
-            if str(dtype) not in FLOAT_DATA_TYPES:
+            dtype = _get(var.GetDataTypeAttr(), out)
+            if dtype is not None and str(dtype) not in FLOAT_DATA_TYPES:
                 out.append(f"<{var.GetPath()}>.dataType: {str(dtype)!r} (expected a floating-point type such as "
                            "float, half, color3f, color4f: qcusd writes half and float channels)")
     return out
