@@ -1,9 +1,10 @@
 """The output stage: a frame's AOVs and composite → the multi-part EXR and the preview PNG.
 
 The layers, their channels, precision and lossiness come from the AOV table (:mod:`qcusd.aovs`);
-this module turns a frame (qcusd.pipeline.FrameResult and the shot's G-buffer) into
-``layer.channel`` images, splits them into the EXR's parts (lossy "beauty" / lossless "data",
-:func:`qcusd.imageio.write_exr`) and writes the preview.
+this module turns a frame (qcusd.pipeline.FrameResult and the shot's G-buffer) into images under
+the table's names, names them as written (:mod:`qcusd.exr_channels`: RenderVars, light names),
+adds the header (:mod:`qcusd.exr_header`), splits them into the EXR's parts (lossy "beauty" /
+lossless "data", :func:`qcusd.imageio.write_exr`) and writes the preview.
 """
 
 from __future__ import annotations
