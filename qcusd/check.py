@@ -10,6 +10,7 @@ import sys
 import numpy as np
 
 from .exceptions import QcusdError
+from .light_kinds import light as light_geometry
 from .limits import MAX_FRAMES
 from .shot import Shot, read_plate, read_shot
 
@@ -25,8 +26,8 @@ def summary_lines(shot: Shot, time: float) -> list[str]:
         lines.append(f"camera: {c.projection}, fx={c.fx:.2f} fy={c.fy:.2f} cx={c.cx:.2f} cy={c.cy:.2f}")
     kinds = ", ".join(f"{pr.kind} {pr.path} (layer {pr.layer})" for pr in shot.proxies) or "none"
     lines.append(f"proxies: {len(shot.proxies)}: {kinds}")
-    lights = ", ".join(f"L{l.index} {l.kind} {l.path}" if l.kind != "dome" else f"dome {l.path}"
-                       for l in sorted(shot.lights, key=lambda l: (l.kind == "dome", l.index)))
+    lights = ", ".join(light_geometry(l).describe()
+                       for l in sorted(shot.lights, key=lambda l: (not l.kind.casts_shadows, l.index)))
     lines.append(f"lights: {lights or 'none'}")
     lines.append(f"shadow models: {len(shot.shadow_models)}"
                  + "".join(f"; {m.path}: {len(m.light_indices)} lights, {len(m.colors)} colours"

@@ -292,7 +292,7 @@ def _raise_relevant_problems(shot, requests) -> None:
     light_paths = set()
     for s in shot.shadow_models:
         if s.path in names:
-            light_paths |= {l.path for l in shot.lights if l.index in s.light_indices and l.kind != "dome"}
+            light_paths |= {l.path for l in shot.lights if l.index in s.light_indices and l.kind.casts_shadows}
     plate = {shot.plate.prim} if shot.plate is not None else set()
     skip = {qc.Tokens.qcColors, qc.Tokens.qcPixels}
     for problem in shot.problems:
@@ -357,7 +357,7 @@ def sample_shot(shot_path: str, requests: list[ModelRequest], *, kernel: int | N
     if layer is not None and os.path.abspath(layer) == os.path.abspath(shot_path):
         raise SampleError(f"--layer {layer}: is the shot itself (omit --layer to write in place)")
 
-    lights_by_index = {l.index: l for l in shot.lights if l.kind != "dome" and l.index >= 0}
+    lights_by_index = {l.index: l for l in shot.lights if l.indexed}
     results: list[Sample] = []
     seen_models = set()
     for req in requests:

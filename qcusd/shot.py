@@ -9,5 +9,4 @@ plus every problem found on the way (``Shot.problems``). ``open_shot`` does the 
 
 from .reading import (CGObject, Frame, Plate, Shot, open_shot, open_stage, read_plate, read_shot,  # noqa: F401
                       read_stage)
-from .reading.lights import DISTANT_TYPES, DOME_TYPES, SPHERE_TYPES  # noqa: F401
 from .reading.mock3d import MAX_DEPTH  # noqa: F401

@@ -18,6 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .exceptions import ShotError
+from .light_kinds import LightKind
+
 
 # --------------------------------------------------------------------------------------------
 # Camera
@@ -272,15 +275,16 @@ class ProxyMesh:
 class LightSpec:
     """A light of the shot (UsdLux + QcLightAPI), Ch. 8 and 12.
 
-    kind: "distant" (``direction`` = unit n_L toward the light, ``angle`` = UsdLux inputs:angle,
-    the full apex angle in degrees), "sphere" (``position``, ``radius``; ``treat_as_point``;
-    spot cone ``cone_angle``/``cone_softness`` in degrees about ``axis``, the light's −Z),
-    "dome" (the hemispherical light, ``ground_normal``).
+    kind: a :class:`qcusd.light_kinds.LightKind` (a kind's name is accepted and converted):
+    DISTANT (``direction`` = unit n_L toward the light, ``angle`` = UsdLux inputs:angle, the full
+    apex angle in degrees), SPHERE (``position``, ``radius``; ``treat_as_point``; spot cone
+    ``cone_angle``/``cone_softness`` in degrees about ``axis``, the light's −Z), DOME (the
+    hemispherical light, ``ground_normal``).
     ``shadow_mask`` (H, W) is the plate's own lit state o_i (1 = lit), None = lit everywhere.
     """
 
     path: str
-    kind: str
+    kind: LightKind
     index: int = -1
     direction: np.ndarray | None = None
     angle: float = 0.53
@@ -296,6 +300,18 @@ class LightSpec:
     #: Ch. 12.1 drop-off: "exact" or "ldr", and the world point where the factor is 1 (None: T/T_max)
     dropoff_form: str = "exact"
     dropoff_reference: np.ndarray | None = None
+
+    def __post_init__(self):
+        try:
+            self.kind = LightKind(self.kind)
+        except ValueError:
+            raise ShotError(f"light {self.path!r}: unknown LightSpec.kind {self.kind!r} "
+                            f"(expected one of {', '.join(k.value for k in LightKind)})") from None
+
+    @property
+    def indexed(self) -> bool:
+        """The light casts a distinct shadow L_i (a shadow-casting kind with an index ≥ 0)."""
+        return self.kind.casts_shadows and self.index >= 0
 
 
 @dataclass

@@ -15,16 +15,17 @@ import statistics
 
 import numpy as np
 
+from qcusd.light_kinds import LightKind
 from qcusd.values import LightSpec, RenderSettings
 
 from .synthetic import look_at, plane_gbuffer, quad_proxy, uv_sphere
 
 LIGHTS = [
-    LightSpec("/sun", "distant", index=0, direction=np.array([0.5, 0.3, 0.81]), angle=0.53),
-    LightSpec("/lamp", "sphere", index=1, position=np.array([-120.0, 40.0, 160.0]), radius=10.0),
-    LightSpec("/fill", "distant", index=2, direction=np.array([-0.2, -0.6, 0.77]), angle=8.0),
+    LightSpec("/sun", LightKind.DISTANT, index=0, direction=np.array([0.5, 0.3, 0.81]), angle=0.53),
+    LightSpec("/lamp", LightKind.SPHERE, index=1, position=np.array([-120.0, 40.0, 160.0]), radius=10.0),
+    LightSpec("/fill", LightKind.DISTANT, index=2, direction=np.array([-0.2, -0.6, 0.77]), angle=8.0),
 ]
-DOME = LightSpec("/dome", "dome", ground_normal=np.array([0.0, 0.0, 1.0]))
+DOME = LightSpec("/dome", LightKind.DOME, ground_normal=np.array([0.0, 0.0, 1.0]))
 
 
 def run(width: int, height: int, n_lights: int, frames: int, settings: RenderSettings) -> dict:

@@ -31,8 +31,8 @@ from .bleed_pass import trace_bleed
 from .camera_rays import view_depth_plane
 from .candidates import Candidates
 from .gbuffer_arrays import GBufferArrays
-from .lights import shot_lights
-from .mirror_lights import camera_projection
+from .lights import LightModel, shot_lights
+from .mirror_lights import camera_projection, find_mirrors, mirror_image_spec
 from .object_pass import trace_object
 from .rng import (
     PASS_AO,
@@ -138,9 +138,6 @@ class FrameRenderer:
         self.mirrors = []
         mirror_cfg = None
         if getattr(settings, "mirror_lights", False):
-            from .lights import LightModel
-            from .mirror_lights import find_mirrors, mirror_image_spec
-
             self.mirrors = find_mirrors(gbuffer)
             images = []
             for i, model in enumerate(self.lights.models):

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from qcusd.backend import mitsuba
+from qcusd.light_kinds import DistantLight, LightKind, SphereLight
 from qcusd.values import LightSpec
 
 from .control import smoothstep
@@ -82,19 +83,33 @@ def dropoff_factor(d, r, form: str = "exact"):
     return np.where(pos, f, 0.0)
 
 
+# ============================================================================================
+# One class per shadow-casting kind: the kind's geometry (qcusd.light_kinds) plus its sampling,
+# its light-table row, its cone/drop-off factor and the validation of its parameters
+# ============================================================================================
+
+
 class LightModel:
-    """One shadow-casting light (a LightSpec of kind "distant" or "sphere").
+    """What every shadow-casting light model shares: the Ch. 12.1 drop-off parameters.
 
     ``ground_normal`` (n_G) and ``ground_offset`` (g, the plane n_G·x = g; None = the plane through
     the shading point) define the receiving plane of the drop-off; ``dropoff_form`` is "exact" or
-    "ldr" (see the module docstring). They matter only when ``spec.dropoff`` is set.
+    "ldr" (see the module docstring). They matter only when ``spec.dropoff`` is set (sphere lights).
+    ``LightModel(spec, …)`` builds the model of ``spec.kind`` (:data:`MODELS`).
     """
+
+    def __new__(cls, spec: LightSpec, **options):
+        if cls is LightModel:
+            cls = MODELS.get(spec.kind)
+            if cls is None:
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.kind {spec.kind!r} cannot cast "
+                                             f"shadows (expected one of {', '.join(k.value for k in MODELS)})")
+        return super().__new__(cls)
 
     def __init__(self, spec: LightSpec, *, ground_normal=(0.0, 1.0, 0.0), ground_offset: float | None = None,
                  dropoff_form: str = "exact", dropoff_reference=None):
-        self.spec = spec
-        self.kind = spec.kind
-        self.dropoff = bool(getattr(spec, "dropoff", False)) and spec.kind == "sphere"
+        super().__init__(spec)
+        self.dropoff = bool(getattr(spec, "dropoff", False)) and self.has_dropoff
         if dropoff_form not in DROPOFF_FORMS:
             raise RendererParameterError(f"light {spec.path!r}: drop-off form must be one of {DROPOFF_FORMS}, "
                              f"got {dropoff_form!r}")
@@ -104,39 +119,7 @@ class LightModel:
         # T/T_ref instead of T/T_max: the factor divided by its value at a world point (e.g. where
         # the shadow model's C_1…1 was sampled, whose colour F′ is normalised to); may exceed 1
         self.dropoff_scale = 1.0
-        if spec.kind == "distant":
-            if spec.direction is None:
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.direction is required for a distant light")
-            self.direction = _unit(spec.direction, f"light {spec.path!r}: LightSpec.direction")
-            angle = float(spec.angle)
-            if not (0.0 <= angle < 360.0):
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.angle must be in [0, 360), got {angle}")
-            self.half_angle = math.radians(angle) / 2.0
-            self.cos_max = math.cos(self.half_angle)
-        elif spec.kind == "sphere":
-            if spec.position is None:
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.position is required for a sphere light")
-            self.position = np.asarray(spec.position, dtype=np.float64).reshape(3)
-            r = float(spec.radius)
-            if not (r >= 0.0 and math.isfinite(r)):
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.radius must be >= 0, got {spec.radius}")
-            self.radius = 0.0 if spec.treat_as_point else r
-            cone = float(spec.cone_angle)
-            soft = float(spec.cone_softness)
-            if not (0.0 <= soft <= 1.0):
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_softness must be in [0, 1], got {soft}")
-            if cone < 0.0:
-                raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_angle must be >= 0, got {cone}")
-            self.spot = cone < 180.0
-            if self.spot:
-                if spec.axis is None:
-                    raise RendererParameterError(f"light {spec.path!r}: LightSpec.axis is required when cone_angle < 180")
-                self.axis = _unit(spec.axis, f"light {spec.path!r}: LightSpec.axis")
-                self.cos_outer = math.cos(math.radians(cone))
-                self.cos_inner = math.cos(math.radians(cone * (1.0 - soft)))
-        else:
-            raise RendererParameterError(f"light {spec.path!r}: LightSpec.kind {spec.kind!r} cannot cast shadows "
-                             "(expected 'distant' or 'sphere')")
+        self._validate(spec)
         if dropoff_reference is not None and self.dropoff:
             ref = float(self.dropoff_factor_np(np.asarray(dropoff_reference, dtype=np.float64).reshape(1, 3))[0])
             if not ref > 0.0:
@@ -144,46 +127,29 @@ class LightModel:
                                  f"{list(map(float, np.ravel(dropoff_reference)))}")
             self.dropoff_scale = 1.0 / ref
 
-    # ---------------------------------------------------------------- traced (Dr.Jit) side
+    #: the kind has the Ch. 12.1 drop-off (a light at a position)
+    has_dropoff = False
+
+    def _validate(self, spec: LightSpec) -> None:
+        raise NotImplementedError
 
     def table_row(self) -> list[float]:
-        """This light as a row of the per-lane light table: [is_sphere, x, y, z, cos_max, radius]
-        (direction for a distant light, centre for a sphere light)."""
-        if self.kind == "distant":
-            return [0.0, *map(float, self.direction), float(self.cos_max), 0.0]
-        return [1.0, *map(float, self.position), 1.0, float(self.radius)]
+        """This light as a row of the per-lane light table (:func:`sample_table`):
+        [is_sphere, x, y, z, cos_max, radius]."""
+        raise NotImplementedError
 
     def sample(self, p: "mi.Point3f", u: "mi.Point2f") -> tuple["mi.Vector3f", "mi.Float"]:
         """A direction from p toward the light and the ray length (inf for a distant light)."""
-        if self.kind == "distant":
-            if self.half_angle == 0.0:
-                d = dr.zeros(mi.Vector3f, dr.width(u)) + _vec(self.direction)
-                return d, dr.full(mi.Float, dr.inf, dr.width(u))
-            return sample_distant(_vec(self.direction), self.cos_max, u)
-        return sample_sphere(_vec(self.position), self.radius, p, u)
+        raise NotImplementedError
 
     def toward(self, p: "mi.Point3f") -> "mi.Vector3f":
-        """n_L at p: the unit direction to the light (its centre for a sphere light)."""
-        if self.kind == "distant":
-            return dr.zeros(mi.Vector3f, dr.width(p)) + _vec(self.direction)
-        return dr.normalize(_vec(self.position) - mi.Vector3f(p))
+        """n_L at p (Dr.Jit): the unit direction to the light (its centre for a sphere light)."""
+        raise NotImplementedError
 
     def cone_factor(self, p: "mi.Point3f"):
         """The per-point factor of the object's own illumination at p: the ShapingAPI cone factor
         (1 for lights without a cone) times the Ch. 12.1 drop-off when ``spec.dropoff`` is set."""
-        if self.kind == "distant":
-            return dr.full(mi.Float, 1.0, dr.width(p))
-        if not self.spot:
-            f = dr.full(mi.Float, 1.0, dr.width(p))
-        else:
-            cos_phi = dr.dot(dr.normalize(mi.Vector3f(p) - _vec(self.position)), _vec(self.axis))
-            if self.cos_inner > self.cos_outer:
-                f = smoothstep(self.cos_outer, self.cos_inner, cos_phi)
-            else:
-                f = dr.select(cos_phi >= self.cos_outer, 1.0, 0.0)
-        if self.dropoff:
-            f = f * self.dropoff_factor(p)
-        return f
+        return dr.full(mi.Float, 1.0, dr.width(p))
 
     def dropoff_factor(self, p: "mi.Point3f"):
         """T/T_max of Ch. 12.1 at p (Dr.Jit; see the module docstring); 1 for a light without
@@ -220,18 +186,97 @@ class LightModel:
             np.full(h.shape, float(self.position @ self.ground_normal) - self.ground_offset))
         return dropoff_factor(d, r, self.dropoff_form) * self.dropoff_scale
 
-    # ---------------------------------------------------------------- numpy side (culling)
-
     def direction_cone(self, p: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(axis, half_angle) containing every direction from within rho of p to the light.
+        """(axis, half_angle) containing every direction from within rho of p to the light
+        (culling; numpy). Shapes (N, 3), (N,)."""
+        raise NotImplementedError
 
-        A ray from q (|q − p| ≤ rho) to a light point s, moved to start at p, points at
-        s + (p − q): within the light grown by rho. Shapes (N, 3), (N,).
-        """
+
+class DistantModel(LightModel, DistantLight):
+    """A DistantLight: directions uniform in the cone of half-angle ``angle``/2; unbounded rays."""
+
+    def _validate(self, spec: LightSpec) -> None:
+        if spec.direction is None:
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.direction is required for a distant light")
+        self.direction = _unit(spec.direction, f"light {spec.path!r}: LightSpec.direction")
+        angle = float(spec.angle)
+        if not (0.0 <= angle < 360.0):
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.angle must be in [0, 360), got {angle}")
+        self.half_angle = math.radians(angle) / 2.0
+        self.cos_max = math.cos(self.half_angle)
+
+    def table_row(self) -> list[float]:
+        return [0.0, *map(float, self.direction), float(self.cos_max), 0.0]
+
+    def sample(self, p, u):
+        if self.half_angle == 0.0:
+            d = dr.zeros(mi.Vector3f, dr.width(u)) + _vec(self.direction)
+            return d, dr.full(mi.Float, dr.inf, dr.width(u))
+        return sample_distant(_vec(self.direction), self.cos_max, u)
+
+    def toward(self, p):
+        return dr.zeros(mi.Vector3f, dr.width(p)) + _vec(self.direction)
+
+    def direction_cone(self, p, rho):
         p = np.asarray(p, dtype=np.float64)
-        if self.kind == "distant":
-            axis = np.broadcast_to(self.direction, p.shape)
-            return axis, np.full(p.shape[:-1], self.half_angle)
+        axis = np.broadcast_to(self.direction, p.shape)
+        return axis, np.full(p.shape[:-1], self.half_angle)
+
+
+class SphereModel(LightModel, SphereLight):
+    """A SphereLight: directions uniform in the solid-angle cone the sphere subtends, rays ending on
+    it; the ShapingAPI spot cone and the Ch. 12.1 drop-off for the object's own illumination."""
+
+    has_dropoff = True
+
+    def _validate(self, spec: LightSpec) -> None:
+        if spec.position is None:
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.position is required for a sphere light")
+        self.position = np.asarray(spec.position, dtype=np.float64).reshape(3)
+        r = float(spec.radius)
+        if not (r >= 0.0 and math.isfinite(r)):
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.radius must be >= 0, got {spec.radius}")
+        self.radius = 0.0 if spec.treat_as_point else r
+        cone = float(spec.cone_angle)
+        soft = float(spec.cone_softness)
+        if not (0.0 <= soft <= 1.0):
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_softness must be in [0, 1], got {soft}")
+        if cone < 0.0:
+            raise RendererParameterError(f"light {spec.path!r}: LightSpec.cone_angle must be >= 0, got {cone}")
+        self.spot = cone < 180.0
+        if self.spot:
+            if spec.axis is None:
+                raise RendererParameterError(f"light {spec.path!r}: LightSpec.axis is required when cone_angle < 180")
+            self.axis = _unit(spec.axis, f"light {spec.path!r}: LightSpec.axis")
+            self.cos_outer = math.cos(math.radians(cone))
+            self.cos_inner = math.cos(math.radians(cone * (1.0 - soft)))
+
+    def table_row(self) -> list[float]:
+        return [1.0, *map(float, self.position), 1.0, float(self.radius)]
+
+    def sample(self, p, u):
+        return sample_sphere(_vec(self.position), self.radius, p, u)
+
+    def toward(self, p):
+        return dr.normalize(_vec(self.position) - mi.Vector3f(p))
+
+    def cone_factor(self, p):
+        if not self.spot:
+            f = dr.full(mi.Float, 1.0, dr.width(p))
+        else:
+            cos_phi = dr.dot(dr.normalize(mi.Vector3f(p) - _vec(self.position)), _vec(self.axis))
+            if self.cos_inner > self.cos_outer:
+                f = smoothstep(self.cos_outer, self.cos_inner, cos_phi)
+            else:
+                f = dr.select(cos_phi >= self.cos_outer, 1.0, 0.0)
+        if self.dropoff:
+            f = f * self.dropoff_factor(p)
+        return f
+
+    def direction_cone(self, p, rho):
+        # A ray from q (|q − p| ≤ rho) to a light point s, moved to start at p, points at
+        # s + (p − q): within the light grown by rho.
+        p = np.asarray(p, dtype=np.float64)
         v = self.position - p
         dist = np.linalg.norm(v, axis=-1)
         grown = self.radius + np.asarray(rho, dtype=np.float64)
@@ -242,6 +287,10 @@ class LightModel:
         axis = np.where(inside[..., None], np.array([0.0, 0.0, 1.0]), axis)
         half = np.where(inside, math.pi, half)
         return axis, half
+
+
+#: the renderer's model of each shadow-casting kind
+MODELS: dict[LightKind, type[LightModel]] = {LightKind.DISTANT: DistantModel, LightKind.SPHERE: SphereModel}
 
 
 def sample_distant(direction, cos_max, u: "mi.Point2f") -> tuple["mi.Vector3f", "mi.Float"]:
@@ -308,16 +357,13 @@ def shot_lights(lights: list[LightSpec], *, ground_offset: float | None = None,
     n_G·x = g (None = through the shading point), form and reference point, passed to every
     LightModel — except where a light has its own (``LightSpec.dropoff_form`` other than "exact",
     ``LightSpec.dropoff_reference``: qc:light:dropoffForm/dropoffReference)."""
-    casting = [l for l in lights if l.kind in ("distant", "sphere") and l.index >= 0]
+    casting = [l for l in lights if l.indexed]
     casting.sort(key=lambda l: l.index)
     indices = [l.index for l in casting]
     if indices != list(range(len(casting))):
         raise RendererParameterError(f"LightSpec.index of the shadow-casting lights must be 0..n-1 without gaps or "
                          f"repeats, got {indices} ({[l.path for l in casting]})")
-    for l in lights:
-        if l.kind not in ("distant", "sphere", "dome"):
-            raise RendererParameterError(f"light {l.path!r}: unknown LightSpec.kind {l.kind!r}")
-    domes = [l for l in lights if l.kind == "dome"]
+    domes = [l for l in lights if l.kind is LightKind.DOME]
     n_g = np.array([0.0, 1.0, 0.0])
     if domes:
         n_g = _unit(domes[0].ground_normal, f"light {domes[0].path!r}: LightSpec.ground_normal")

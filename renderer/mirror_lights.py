@@ -22,6 +22,7 @@ import dataclasses
 
 import numpy as np
 
+from qcusd.light_kinds import light
 from qcusd.values import Camera, GBuffer, Receives
 
 PLANAR_DEGREES = 2.0
@@ -58,28 +59,10 @@ def find_mirrors(gbuffer: GBuffer) -> list[Mirror]:
 
 
 def mirror_image_spec(spec, mirror: Mirror):
-    """The LightSpec of a light's image in ``mirror``, or None when the light is behind it."""
-    n, p0 = mirror.normal, mirror.point
-
-    def refl(v):
-        v = np.asarray(v, np.float64)
-        return v - 2.0 * float(v @ n) * n
-
-    if spec.kind == "distant":
-        d = np.asarray(spec.direction, np.float64)
-        d = d / np.linalg.norm(d)
-        if d @ n <= 0:
-            return None
-        return dataclasses.replace(spec, path=f"{spec.path}@mirror{mirror.proxy_id}", direction=refl(d))
-    if spec.kind == "sphere":
-        c = np.asarray(spec.position, np.float64)
-        s = float((c - p0) @ n)
-        if s <= 0:
-            return None
-        axis = None if spec.axis is None else refl(spec.axis)
-        return dataclasses.replace(spec, path=f"{spec.path}@mirror{mirror.proxy_id}", position=c - 2.0 * s * n,
-                                   axis=axis)
-    return None
+    """The LightSpec of a light's image in ``mirror`` (its kind's :meth:`~qcusd.light_kinds.Light.mirrored`,
+    named ``<path>@mirror<proxy id>``), or None when the light is behind it."""
+    image = light(spec).mirrored(mirror.normal, mirror.point)
+    return None if image is None else dataclasses.replace(image, path=f"{spec.path}@mirror{mirror.proxy_id}")
 
 
 def camera_projection(camera: Camera):

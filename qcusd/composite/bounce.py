@@ -29,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from qcusd.light_kinds import LightKind
 from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, RealRadiance, Receives, ShadowModelSpec
 
 from qcusd.imageops import surface_mean
@@ -47,7 +48,7 @@ GROUND_COSINE = 0.9
 def ground_normal(lights: Sequence[LightSpec]) -> NDArray[np.float64]:
     """n_G: the first dome light's ground normal (unit), else +Y (as the renderer takes it)."""
     for light in lights:
-        if light.kind == "dome":
+        if light.kind is LightKind.DOME:
             n = np.asarray(light.ground_normal, np.float64).reshape(3)
             norm = float(np.linalg.norm(n))
             if np.isfinite(norm) and norm > 0:

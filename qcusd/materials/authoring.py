@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from qcusd.exceptions import QcusdError
+from qcusd.light_kinds import light as light_geometry
 
 from .diffuse import (
     DiffuseModel,
@@ -144,11 +145,8 @@ def lit_cosine(shot, lit) -> tuple[float | None, str]:
     if not (0 <= x < w and 0 <= y < h) or int(gb.proxy_id[y, x]) < 0:
         return None, f"--lit {x},{y} has no proxy: the illumination range is left as it was"
     n = np.asarray(gb.normal[y, x], np.float64)
-    if light.kind == "distant":
-        to_light = np.asarray(light.direction, np.float64)
-    else:
-        to_light = np.asarray(light.position, np.float64) - np.asarray(gb.position[y, x], np.float64)
-    c = float(np.dot(n, to_light) / (np.linalg.norm(n) * np.linalg.norm(to_light)))
+    to_light = light_geometry(light).directions(np.asarray(gb.position[y, x], np.float64))
+    c = float(np.dot(n, to_light) / np.linalg.norm(n))
     if not (np.isfinite(c) and c > 0.05):
         return None, (f"--lit {x},{y}: the proxy there faces away from light 0 (cosine {c:.3f}): "
                       "the illumination range is left as it was")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..light_kinds import light as light_geometry
 from ..values import Camera
 from .normalmap import vector_field
 
@@ -113,12 +114,8 @@ def light_image_directions(camera: Camera, points: np.ndarray, light) -> np.ndar
     distant light's ``direction`` n_L, or a point light's ``position``. Zero where the line is
     seen end-on (or the point is not finite)."""
     p = np.asarray(points, np.float64)
-    if light.kind == "distant":
-        ell = np.broadcast_to(np.asarray(light.direction, np.float64), p.shape)
-    else:
-        ell = np.asarray(light.position, np.float64) - p
+    ell = light_geometry(light).directions(p)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ell = ell / np.linalg.norm(ell, axis=-1, keepdims=True)
         # a short step along the line, small against the view depth, projected: exact for the
         # line's image direction at p (the image of a 3-D line is a straight line)
         depth = np.abs((p - camera.position) @ camera.forward)

@@ -20,7 +20,7 @@ def read_shadow_model(ctx: ReadContext, prim, lights: list[LightSpec]) -> Shadow
     rel = sch.GetLightsRel()
     for target in ctx.targets(rel, prim, expect="a light with QcLightAPI"):
         light = by_path.get(str(target.GetPath()))
-        if light is None or light.kind == "dome":
+        if light is None or not light.kind.casts_shadows:
             ctx.problems.add(prim.GetPath(), rel.GetName(),
                              f"target <{target.GetPath()}> is not a DistantLight/SphereLight with "
                              "QcLightAPI (expected the lights L0…Ln−1; the DomeLight never belongs here)")
@@ -60,6 +60,6 @@ def note_unused_lights(ctx: ReadContext, lights: list[LightSpec], shadow_models:
     """A note for each shadow-casting light no model lists: its new shadows would change nothing."""
     used = {i for m in shadow_models for i in m.light_indices}
     for light in lights:
-        if light.kind != "dome" and light.index >= 0 and light.index not in used and ctx.time == ctx.frames[0]:
+        if light.indexed and light.index not in used and ctx.time == ctx.frames[0]:
             ctx.problems.note(f"<{light.path}>: in no QcShadowModel's qc:lights, so its new shadows change "
                               "nothing (add it to a model's qc:lights and sample its 2^n colours: qcusd sample)")

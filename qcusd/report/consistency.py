@@ -119,7 +119,7 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
     not brightened by the caustic light focused into them), the plate when None.
     """
     dec = decode or (lambda v: np.asarray(v, np.float64))
-    by_index = {l.index: l for l in lights if l.kind != "dome" and l.index >= 0}
+    by_index = {l.index: l for l in lights if l.indexed}
     rows = []
     free = (np.asarray(obj_alpha) <= 0) & (np.asarray(ao) >= min_ao)
     for k, sm in enumerate(shadow_models):
