@@ -32,3 +32,8 @@ class RenderError(QcusdError):
 class RendererParameterError(RenderError, ValueError):
     """The renderer was handed a bad parameter (its message names it: ``qc_aov: parameter
     'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""
+
+
+class AuthoringError(QcusdError):
+    """An authoring command (``qcusd camera``, ``proxy plane``, ``place``) was given input it
+    cannot use: a calibration file, pixel, region or prim (the message names which)."""

@@ -37,6 +37,8 @@ import numpy as np
 import qcusd  # noqa: F401  (registers the schemas before any stage exists)
 from qcusd import schema as qc
 from qcusd.imageio import read_channel, read_image, write_png
+from qcusd.authoring import plane_fit
+from qcusd.authoring.plane_proxy import affine, gf_matrix
 from qcusd.usdgeom import define_camera, new_shot_stage
 
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdLux, UsdRender, UsdShade, Vt
@@ -247,43 +249,19 @@ def dark_object_mask(plate_y: np.ndarray, bottles: np.ndarray) -> np.ndarray:
 
 
 def fit_plane(points: np.ndarray):
-    """RANSAC (inlier count at RANSAC_THRESHOLD m) then Tukey-biweight IRLS on the point-plane
-    distance. Returns (n, d, stats) with n·p + d = 0."""
-    rng = np.random.default_rng(RANSAC_SEED)
-    best = (-1, None, None)
-    for _ in range(RANSAC_ITERATIONS):
-        a, b, c = points[rng.choice(len(points), 3, replace=False)]
-        nrm = np.cross(b - a, c - a)
-        if np.linalg.norm(nrm) < 1e-12:
-            continue
-        nrm /= np.linalg.norm(nrm)
-        count = int((np.abs(points @ nrm - nrm @ a) < RANSAC_THRESHOLD).sum())
-        if count > best[0]:
-            best = (count, nrm, -nrm @ a)
-    ransac_inliers, n, d = best
-    for _ in range(20):
-        res = points @ n + d
-        sigma = 1.4826 * np.median(np.abs(res - np.median(res)))
-        w = np.clip(1.0 - (res / (4.685 * sigma)) ** 2, 0.0, None) ** 2
-        c = (w[:, None] * points).sum(0) / w.sum()
-        q = (points - c) * np.sqrt(w)[:, None]
-        n = np.linalg.svd(q, full_matrices=False)[2][-1]
-        d = -n @ c
-    if n @ (-c) < 0:          # the normal points to the camera side (the camera is the origin)
-        n, d = -n, -d
-    res = points @ n + d
-    sigma = 1.4826 * np.median(np.abs(res - np.median(res)))
-    inl = np.abs(res) < 3 * sigma
+    """qcusd.authoring.plane_fit.fit_plane (RANSAC at RANSAC_THRESHOLD m, then Tukey-biweight IRLS),
+    the normal toward the camera (the origin). Returns (n, d, centroid, stats) with n·p + d = 0."""
+    f = plane_fit.fit_plane(points, threshold=RANSAC_THRESHOLD, iterations=RANSAC_ITERATIONS, seed=RANSAC_SEED,
+                            toward=np.zeros(3))
     stats = {
-        "points": int(len(points)),
-        "ransac_inlier_fraction_10mm": round(ransac_inliers / len(points), 4),
-        "rms_mm_all_points": round(float(np.sqrt(np.mean(res ** 2))) * 1000, 2),
-        "robust_sigma_mm": round(float(sigma) * 1000, 2),
-        "rms_mm_inliers_3sigma": round(float(np.sqrt(np.mean(res[inl] ** 2))) * 1000, 2),
-        "inlier_fraction_3sigma": round(float(inl.mean()), 4),
-        "centroid": np.round(c, 5).tolist(),
+        "points": f.points,
+        "inlier_fraction_10mm": round(f.inlier_fraction, 4),
+        "rms_mm_all_points": round(f.rms * 1000, 2),
+        "robust_sigma_mm": round(f.sigma * 1000, 2),
+        "rms_mm_inliers_3sigma": round(f.inlier_rms * 1000, 2),
+        "centroid": np.round(f.centroid, 5).tolist(),
     }
-    return n, float(d), c, stats
+    return f.normal, f.offset, f.centroid, stats
 
 
 # --------------------------------------------------------------------------------------
@@ -439,23 +417,9 @@ def teapot_material(lit, shadow, contact):
 # --------------------------------------------------------------------------------------
 
 def plane_frame(n, yaw_deg=0.0):
-    """(x, y, z) right-handed, y = n, x = camera right projected into the plane, turned by yaw."""
-    y = unit(n)
-    x = unit(np.array([1.0, 0.0, 0.0]) - y[0] * y)
-    z = np.cross(x, y)
-    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
-    return c * x - s * z, y, s * x + c * z
-
-
-def affine(cols, t, scale=1.0):
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2] = (scale * np.asarray(c) for c in cols)
-    m[:3, 3] = t
-    return m
-
-
-def gf_matrix(m):
-    return Gf.Matrix4d(np.asarray(m, dtype=float).T.tolist())    # USD: row vectors
+    """(x, y, z) right-handed, y = n, x = camera right (+X: world = camera space) projected into the
+    plane, turned by yaw (qcusd.authoring.plane_fit.plane_frame, as ``qcusd place`` uses)."""
+    return plane_fit.plane_frame(n, (1.0, 0.0, 0.0), yaw_deg)
 
 
 def teapot_points():
