@@ -18,7 +18,7 @@ import sys
 from qcusd.exceptions import QcusdError
 
 
-def _pair(text: str):
+def _pair(text: str, what: str = "--pairs"):
     try:
         a, b = text.split(":")
         o = [float(v) for v in a.split(",")]
@@ -26,7 +26,8 @@ def _pair(text: str):
         if len(o) != 2 or len(s) != 2:
             raise ValueError
     except ValueError:
-        raise QcusdError(f"--pairs {text!r}: expected x0,y0:x1,y1 (occluder pixel : its shadow pixel)") from None
+        raise QcusdError(f"{what} {text!r}: expected x0,y0:x1,y1" + (" (occluder pixel : its shadow pixel)"
+                                                                   if what == "--pairs" else "")) from None
     return o, s
 
 
@@ -59,9 +60,20 @@ def register(sub) -> None:
     p.add_argument("--focal", type=float, default=None,
                    help="focal length in pixels for the vanishing point (default: qc:light:focal, "
                         "else the plate camera's)")
-    p.add_argument("--hypothesis", choices=("parallel", "converging"), default=None,
-                   help="force a hypothesis (default: parallel when the lines agree within the tolerance)")
-    p.add_argument("--parallel-tolerance", type=float, default=2.0, help="degrees (default 2)")
+    p.add_argument("--hypothesis", choices=("3d", "parallel", "converging"), default=None,
+                   help="force a hypothesis (default: 3d when both points of every pair lie on the shot's "
+                        "proxies, else parallel or converging, whichever fits the pixels better by residual)")
+    p.add_argument("--penumbra", default=None, metavar="X0,Y0:X1,Y1",
+                   help="a segment across a shadow edge of this light: its softness (DistantLight angle) from the "
+                        "penumbra's width (needs the pairs in 3-D)")
+    p.add_argument("--blur-px", type=float, default=0.0,
+                   help="the plate's own blur: 10-90%% width in px of a sharp edge, removed from the penumbra's")
+    p.add_argument("--add-to", default=None, metavar="MODEL",
+                   help="add the light to this QcShadowModel's qc:lights and sample its 2^n colours again "
+                        "(automatically, from the lights' shadow masks)")
+    p.add_argument("--shadow-mask", default=None, metavar="FILE",
+                   help="the light's qc:light:shadowMask (as written, relative to the shot; 1 = lit), e.g. "
+                        "from 'qcusd shadows'")
     p.add_argument("--chrome-ball", default=None, metavar="IMAGE", help="a chrome-ball crop")
     p.add_argument("--ball-circle", default=None, metavar="CX,CY,R", help="the ball's circle in the crop (pixels)")
     p.add_argument("--crop-origin", default=None, metavar="X,Y",
@@ -80,7 +92,9 @@ def run(args) -> int:
 
     report = reconstruct.run_lights(args.shot, light=args.light, pairs=[_pair(t) for t in args.pairs or []],
                                     focal=args.focal, hypothesis=args.hypothesis,
-                                    parallel_tolerance=args.parallel_tolerance, chrome_ball=args.chrome_ball,
+                                    chrome_ball=args.chrome_ball, penumbra=_pair(args.penumbra, "--penumbra")
+                                    if args.penumbra else None, blur_px=args.blur_px, add_to=args.add_to,
+                                    shadow_mask=args.shadow_mask,
                                     ball_circle=(_floats(args.ball_circle, 3, "--ball-circle")
                                                  if args.ball_circle else None),
                                     crop_origin=_crop_origin(args.crop_origin),

@@ -14,13 +14,16 @@ from qcusd import schema as qc
 from qcusd.exceptions import QcusdError
 
 __all__ = [
+    "add_light_to_model",
     "author_distant_light",
     "author_ground_normal",
     "light_prim",
     "lights_parent",
     "next_light_index",
     "open_stage",
+    "save_and_resample",
     "save_stage",
+    "set_light_angle",
     "set_light_direction",
 ]
 
@@ -153,3 +156,62 @@ def author_ground_normal(stage, normal_world, dome_name: str | None = None) -> d
     n = np.asarray(normal_world, np.float64)
     api.CreateGroundNormalAttr(Gf.Vec3f(*[float(v) for v in n]))
     return {"dome": str(prim.GetPath()), "created": created}
+
+
+def set_light_angle(stage, light_path: str, angle_deg: float) -> None:
+    """The DistantLight's angular diameter (UsdLux ``angle``, degrees): its softness."""
+    if not (np.isfinite(angle_deg) and 0.0 <= angle_deg < 90.0):
+        raise QcusdError(f"<{light_path}>.angle = {angle_deg:g} (expected an angular diameter in [0, 90) degrees)")
+    UsdLux.DistantLight(stage.GetPrimAtPath(light_path)).CreateAngleAttr(float(angle_deg))
+
+
+def add_light_to_model(stage, model_path: str, light_path: str, shadow_mask: str | None = None) -> dict:
+    """Append the light to the shadow model's ``qc:lights`` (its 2^n colours then need sampling
+    again: :func:`save_and_resample`); ``shadow_mask`` (an asset path as written, 1 = lit) becomes
+    the light's ``qc:light:shadowMask``. Every light of the model needs a shadow mask, so that the
+    new combinations can be found in the plate automatically."""
+    prim = stage.GetPrimAtPath(model_path) if model_path.startswith("/") else None
+    if not prim or not qc.ShadowModel(prim):
+        raise QcusdError(f"--add-to {model_path}: not a QcShadowModel prim (expected the shadow model whose "
+                         "qc:lights gets the light)")
+    light = stage.GetPrimAtPath(light_path)
+    if shadow_mask is not None:
+        qc.LightAPI(light).CreateShadowMaskAttr(Sdf.AssetPath(shadow_mask))
+    rel = qc.ShadowModel(prim).GetLightsRel()
+    targets = list(rel.GetTargets()) if rel else []
+    added = Sdf.Path(light_path) not in targets
+    if added:
+        targets.append(Sdf.Path(light_path))
+        qc.ShadowModel(prim).CreateLightsRel().SetTargets(targets)
+    unmasked = []
+    for t in targets:
+        p = stage.GetPrimAtPath(t)
+        attr = qc.LightAPI(p).GetShadowMaskAttr() if p and qc.LightAPI(p) else None
+        if not (attr and attr.HasAuthoredValue()):
+            unmasked.append(str(t))
+    if unmasked:
+        raise QcusdError(f"--add-to {model_path}: <{unmasked[0]}> has no qc:light:shadowMask (expected one on every "
+                         "light of the model, to sample the new combinations from the plate: give --shadow-mask "
+                         "FILE, e.g. from 'qcusd shadows', or sample them with 'qcusd sample --combo')")
+    return {"model": model_path, "added": added, "lights": [str(t) for t in targets]}
+
+
+def save_and_resample(stage, path: str, model_path: str) -> dict:
+    """Write the stage with the model's 2^n colours sampled again automatically (qcusd.sample,
+    ``--auto`` from the lights' shadow masks): the stage goes to a temporary file beside ``path``,
+    is sampled there and renamed over ``path`` only when sampling succeeded (nothing written
+    otherwise)."""
+    from ..imageio import atomic_path
+    from ..sample import ModelRequest, sample_shot
+
+    with atomic_path(path) as tmp:
+        if not stage.GetRootLayer().Export(tmp):
+            raise QcusdError(f"{path}: cannot write the edited stage")
+        results = sample_shot(tmp, [ModelRequest(model=model_path)], auto=True)
+    r = results[0]
+    if not r.written:
+        raise QcusdError(f"--add-to {model_path}: the {1 << r.n} combinations could not all be sampled from the "
+                         f"lights' shadow masks ({'; '.join(r.report) or 'some are missing'}); nothing written")
+    return {"model": r.model, "combinations": 1 << r.n,
+            "colors": {str(k): [float(c) for c in v] for k, v in sorted(r.colors.items())},
+            "notes": list(r.report)}

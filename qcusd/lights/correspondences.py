@@ -33,8 +33,10 @@ from qcusd.exceptions import QcusdError
 
 __all__ = ["LightFit", "angle_between", "fit_directional_light"]
 
-#: Lines whose directions all lie within this many degrees of their mean count as parallel.
-PARALLEL_TOLERANCE_DEG = 2.0
+#: How much worse (px) the parallel fit may be than the vanishing point's and still win: the
+#: vanishing point has two more degrees of freedom, so it always fits at least as well (with
+#: two pairs, exactly); an improvement within the click accuracy is no evidence.
+CLICK_NOISE_PX = 1.0
 
 
 @dataclass(frozen=True)
@@ -72,15 +74,16 @@ def angle_between(a, b) -> float:
 
 
 def fit_directional_light(occluders, shadows, *, principal_point=(0.0, 0.0), focal: float | None = None,
-                          parallel_tolerance_deg: float = PARALLEL_TOLERANCE_DEG,
-                          hypothesis: str | None = None, noise_px: float = 1.0) -> LightFit:
+                          hypothesis: str | None = None, noise_px: float = CLICK_NOISE_PX) -> LightFit:
     """Fit the light direction to occluder/shadow pixel pairs (≥ 2).
 
     ``focal`` (pixels) is needed for the converging hypothesis; without it (an orthographic
     camera) the lines are parallel by construction and only that hypothesis is made.
-    ``hypothesis`` forces "parallel" or "converging"; by default the lines are parallel when
-    their directions all lie within ``parallel_tolerance_deg`` of the mean and parallel lines fit
-    the points no worse than the vanishing point does plus ``noise_px`` (the click accuracy).
+    ``hypothesis`` forces "parallel" or "converging"; by default the hypothesis is chosen by
+    residual: parallel when parallel lines fit the points no worse than the vanishing point does
+    plus ``noise_px`` (the click accuracy), else converging. (An earlier rule let the lines'
+    angular spread decide, so a few pixels of clicking flipped a good parallel fit to a
+    converging one with twice its residual.)
     """
     o = np.asarray(occluders, np.float64).reshape(-1, 2)
     s = np.asarray(shadows, np.float64).reshape(-1, 2)
@@ -147,9 +150,9 @@ def fit_directional_light(occluders, shadows, *, principal_point=(0.0, 0.0), foc
         raise QcusdError("converging hypothesis: needs a focal length (qc:light:focal or a perspective camera)")
 
     if hypothesis is None:
-        # parallel within the tolerance — unless the vanishing point explains the points clearly
-        # better than parallel lines do (by more than the pixel noise)
-        parallel_ok = conv is None or (spread <= parallel_tolerance_deg and res_par <= res_conv + noise_px)
+        # by residual: parallel unless the vanishing point explains the points clearly better
+        # than parallel lines do (by more than the click noise)
+        parallel_ok = conv is None or res_par <= res_conv + noise_px
         hypothesis = "parallel" if parallel_ok else "converging"
     if hypothesis == "converging" and conv is None:
         raise QcusdError("converging hypothesis: the lines are parallel (no finite vanishing point)")
