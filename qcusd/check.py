@@ -49,9 +49,52 @@ def summary_lines(shot: Shot, time: float) -> list[str]:
             shot.problems.add(shot.path, None, f"cannot evaluate the CG meshes at time {time:g} ({first})")
     lines.append(f"CG objects: {len(shot.objects)} ({n_meshes} meshes, {n_tris} triangles at {time:g}), "
                  f"materials: {len(shot.materials)}")
+    if n_meshes and shot.camera is not None:
+        _note_ambient_reach(shot, meshes)
     f = shot.frames
     lines.append(f"frames: {f[0]:g}-{f[-1]:g} ({len(f)})" if len(f) > 1 else f"frames: {f[0]:g}")
     return lines
+
+
+#: ``check`` notes an ambient radius whose reach covers more than this fraction of the frame
+AMBIENT_REACH_NOTE = 0.15
+
+
+def ambient_reach(camera, points: np.ndarray, radius: float) -> tuple[float, float, float]:
+    """(fraction of the frame, object radius, ambient radius used) that the ambient pass can touch
+    around the object: the plate ring between the CG objects' bounding sphere and that sphere grown
+    by the ambient radius (the renderer's default, the sphere's diameter, when ``radius`` is 0). An
+    estimate from the sphere's outline on a 4-px grid, not a render."""
+    lo, hi = points.min(0), points.max(0)
+    centre = 0.5 * (lo + hi)
+    r = float(np.linalg.norm(points - centre, axis=1).max())
+    reach = radius if radius > 0 else 2.0 * r
+    px, py, depth = camera.project(centre[None])
+    def outline(radius):  # the sphere's outline radius in pixels
+        if camera.projection != "perspective":
+            return camera.fx * radius
+        if not depth[0] > radius:
+            return np.inf  # the camera is inside it
+        return camera.fx * radius / float(np.sqrt(depth[0] ** 2 - radius ** 2))
+
+    yy, xx = np.mgrid[0:camera.height:4, 0:camera.width:4]
+    d2 = (xx + 2.0 - px[0]) ** 2 + (yy + 2.0 - py[0]) ** 2
+    ring = (d2 <= outline(r + reach) ** 2) & (d2 > outline(r) ** 2)
+    return float(ring.mean()), r, reach
+
+
+def _note_ambient_reach(shot: Shot, meshes) -> None:
+    points = np.concatenate([np.asarray(m.points, np.float64) for m in meshes])
+    if not (len(points) and np.all(np.isfinite(points))):
+        return
+    frac, r, reach = ambient_reach(shot.camera, points, float(shot.settings.ao_radius))
+    if frac > AMBIENT_REACH_NOTE:
+        how = "qc:render:aoRadius" if shot.settings.ao_radius > 0 else "the default ambient radius (the object's diameter)"
+        shot.problems.note(f"{how}, {reach:.4g} units, lets the ambient pass darken up to {frac:.0%} of the frame "
+                           f"around an object of radius {r:.4g} (more than {AMBIENT_REACH_NOTE:.0%}); if the plate's "
+                           "real contact shadows are tighter (a room's light, not an open sky), set "
+                           f"qc:render:aoRadius on the RenderSettings, e.g. {0.25 * r:.3g} for an object resting on "
+                           "its receiver")
 
 
 def _later_frames(shot: Shot, times) -> None:
@@ -118,6 +161,7 @@ def run_check(path: str, *, time: float | None = None, out=None, allow_absolute_
     for note in shot.problems.notes:
         print(f"note: {note}", file=out)
     if shot.problems:
+        out.flush()  # the summary first, then its problems, also when both streams go to one terminal
         for problem in shot.problems:
             print(f"qcusd: error: {problem}", file=sys.stderr)
         print(f"{len(shot.problems)} problem{'s' if len(shot.problems) != 1 else ''}", file=out)
