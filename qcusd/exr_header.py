@@ -14,6 +14,7 @@ names (a user name, a project's name) — strip it (``oiiotool in.exr --eraseatt
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -45,13 +46,21 @@ class FrameInfo:
     software: str | None = None
 
 
-def frame_rate(fps: float) -> Fraction:
+#: OpenEXR's Rational is an int numerator over an unsigned denominator
+_INT_MAX = 2**31 - 1
+
+
+def frame_rate(fps: float) -> Fraction | None:
     """``fps`` as OpenEXR's Rational: 23.976 → 24000/1001 (the 1000/1001 rates), else the
-    nearest fraction with a denominator ≤ 1001."""
+    nearest fraction with a denominator ≤ 1001; None where no Rational holds it (not finite,
+    ≤ 0, above 2^31 − 1, or rounding to 0)."""
+    if not (math.isfinite(fps) and 0 < fps <= _INT_MAX):
+        return None
     for n in _NTSC:
         if abs(fps - n * 1000 / 1001) < 5e-4:
             return Fraction(n * 1000, 1001)
-    return Fraction(fps).limit_denominator(1001)
+    rate = Fraction(fps).limit_denominator(1001)
+    return rate if 0 < rate.numerator <= _INT_MAX else None
 
 
 def time_code(time: float, fps: float) -> tuple[int, int, int, int] | None:
@@ -59,6 +68,8 @@ def time_code(time: float, fps: float) -> tuple[int, int, int, int] | None:
     ``fps``: frame 0 is 00:00:00:00, counted at the nominal rate (round(fps): 23.976 counts
     24 frames a second, as non-drop time code does); hours wrap at 24. None where SMPTE time code
     has no value: a fractional or negative frame, or a nominal rate outside 1…30 (SMPTE 12M)."""
+    if not (math.isfinite(fps) and math.isfinite(time)):
+        return None
     rate = round(fps)
     if not (1 <= rate <= 30) or time < 0 or time != int(time):
         return None
@@ -77,8 +88,9 @@ def header_attributes(info: FrameInfo) -> dict:
     if info.camera is not None:
         out["worldToCamera"] = world_to_camera(info.camera)
         out["worldToNDC"] = world_to_ndc(info.camera)
-    if info.fps is not None and info.fps > 0:
-        out["framesPerSecond"] = frame_rate(float(info.fps))
+    rate = frame_rate(float(info.fps)) if info.fps is not None else None
+    if rate is not None:  # the stage's framesPerSecond is untrusted: 1e300 is no Rational
+        out["framesPerSecond"] = rate
         tc = time_code(float(info.time), float(info.fps))
         if tc is not None:
             out["timeCode"] = OpenEXR.TimeCode(*tc, *([0] * 14))

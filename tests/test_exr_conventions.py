@@ -162,7 +162,10 @@ def test_world_to_ndc_orthographic_and_world_to_camera():
 
 @pytest.mark.parametrize("fps,expected", [(24.0, Fraction(24)), (25.0, Fraction(25)),
                                           (23.976, Fraction(24000, 1001)), (29.97, Fraction(30000, 1001)),
-                                          (24000 / 1001, Fraction(24000, 1001)), (12.5, Fraction(25, 2))])
+                                          (24000 / 1001, Fraction(24000, 1001)), (12.5, Fraction(25, 2)),
+                                          # no Rational holds these (a fuzzed stage's framesPerSecond)
+                                          (1e300, None), (float("inf"), None), (float("nan"), None), (0.0, None),
+                                          (-24.0, None), (1e-300, None)])
 def test_frame_rate(fps, expected):
     assert frame_rate(fps) == expected
 
@@ -170,7 +173,8 @@ def test_frame_rate(fps, expected):
 @pytest.mark.parametrize("time,fps,expected", [(0.0, 24.0, (0, 0, 0, 0)), (23.0, 24.0, (0, 0, 0, 23)),
                                                 (24.0, 24.0, (0, 0, 1, 0)), (86400 * 25 + 3601 * 25 + 7, 25.0, (1, 0, 1, 7)),
                                                 (48.0, 23.976, (0, 0, 2, 0)), (1.5, 24.0, None), (-1.0, 24.0, None),
-                                                (10.0, 60.0, None)])
+                                                (10.0, 60.0, None), (1.0, float("inf"), None),
+                                                (float("nan"), 24.0, None)])
 def test_time_code(time, fps, expected):
     assert time_code(time, fps) == expected
 
@@ -178,6 +182,7 @@ def test_time_code(time, fps, expected):
 def test_header_attributes_without_camera_or_lights():
     h = header_attributes(FrameInfo(3.0))
     assert h == {"qcusd:time": 3.0}
+    assert header_attributes(FrameInfo(3.0, fps=1e300)) == {"qcusd:time": 3.0}
 
 
 def test_index_channels_renames_light_channels_back():
