@@ -38,6 +38,8 @@ def main(argv=None) -> int:
     ap.add_argument("shots", nargs="*", help="shot folder names (default: all with truth)")
     ap.add_argument("--out", default="/tmp/qcusd_eval")
     ap.add_argument("--effects", action="store_true", help="also the before/after table of each effect")
+    ap.add_argument("--adaptive", action="store_true",
+                    help="also adaptive shadow sampling against every sample everywhere (dB and render time)")
     args = ap.parse_args(argv)
     names = args.shots or sorted(
         os.path.basename(os.path.dirname(p)) for p in glob.glob(os.path.join(SHOTS, "*", "truth_object_mask.png"))
@@ -89,6 +91,15 @@ def main(argv=None) -> int:
             shell = _variant_psnr(name, args.out, glass="shell") if _has_solid_glass(name) else None
             print(f"| {name} | {book:.2f} | {ray:.2f} | **{r.row('composite').psnr_changed:.2f}** | "
                   f"{'—' if shell is None else f'{shell:.2f}'} |", flush=True)
+    if args.adaptive:
+        print()
+        print("| shot | every sample: dB, s | adaptive: dB, s | change |")
+        print("|---|---|---|---|")
+        for name, _ in budgets:
+            (full, t_full), (adapt, t_adapt) = (_variant_psnr(name, args.out, adaptive=False, timed=True),
+                                                _variant_psnr(name, args.out, adaptive=True, timed=True))
+            print(f"| {name} | {full:.2f}, {t_full:.1f} | {adapt:.2f}, {t_adapt:.1f} | {adapt - full:+.2f} dB |",
+                  flush=True)
     return 0
 
 
@@ -101,10 +112,12 @@ def _has_solid_glass(name: str) -> bool:
 
 
 def _variant_psnr(name: str, out: str, *, bounce: bool | None = None, form: str | None = None,
-                  glass: str | None = None) -> float:
-    """Changed-region PSNR of the shot rendered from a copy with the given effects changed."""
+                  glass: str | None = None, adaptive: bool | None = None, timed: bool = False):
+    """Changed-region PSNR of the shot rendered from a copy with the given effects changed (and,
+    ``timed``, the render's wall time in seconds, in-process: imports and JIT cache warm)."""
     import shutil
     import tempfile
+    import time
 
     from pxr import Usd, UsdRender
 
@@ -131,21 +144,28 @@ def _variant_psnr(name: str, out: str, *, bounce: bool | None = None, form: str 
                 api = qc.ProxyAPI(prim)
                 if api.GetGlassAttr().Get() == "solid" or (not api.GetGlassAttr().HasAuthoredValue()):
                     api.CreateGlassAttr(glass)
-        if bounce is not None:
+        if bounce is not None or adaptive is not None:
             settings = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
             prim = settings[0] if settings else UsdRender.Settings.Define(stage, "/Render/Settings").GetPrim()
-            qc.RenderSettingsAPI.Apply(prim).CreateBounceAttr(bounce)
+            api = qc.RenderSettingsAPI.Apply(prim)
+            if bounce is not None:
+                api.CreateBounceAttr(bounce)
+            if adaptive is not None:
+                api.CreateAdaptiveAttr(adaptive)
         stage.Save()
         shot = open_shot(path)
         frame = shot.frames[0]
         dest = os.path.join(out, "variants", name)
+        t0 = time.perf_counter()
         if qcusd(["render", path, "-o", dest, "--frames", f"{frame:g}", "-q"]) != 0:
-            return float("nan")
+            return (float("nan"), float("nan")) if timed else float("nan")
+        seconds = time.perf_counter() - t0
         comp = read_image(os.path.join(dest, f"{shot.frame_name(frame)}.png"), channels=3)
     truth = read_image(os.path.join(src, "truth.png"), channels=3)
     plate = read_image(os.path.join(src, "plate.png"), channels=3)
     obj = read_image(os.path.join(src, "truth_object_mask.png"))[..., 0] > 0.5
-    return evaluate(comp, truth, plate, obj).row("composite").psnr_changed
+    psnr = evaluate(comp, truth, plate, obj).row("composite").psnr_changed
+    return (psnr, seconds) if timed else psnr
 
 
 if __name__ == "__main__":

@@ -382,6 +382,8 @@ class RenderSettings:
     mirror_lights: bool = False
     #: qc:render:bounce: light between the real scene and the object (bounce.RGB, bleed.RGB)
     bounce: bool = True
+    #: qc:render:adaptive: a first batch of 16 shadow samples, the rest only where it disagrees
+    adaptive: bool = True
 
 
 @dataclass(frozen=True)

@@ -275,15 +275,16 @@ class FrameRenderer:
         candidates = self.candidates if candidates is None else candidates
         shadow = np.ones((self.lights.count, arrays.height * arrays.width), np.float32)
         pix = np.zeros(0, np.int64)
+        rays = 0
         if self.lights.count and s.shadow_samples > 0 and geo.scene_casters is not None:
             pix, lit = candidates.shadow_pairs(geo.bounds_casters)
             if len(pix):
-                shadow[lit, pix] = self._shadow_kernel.trace(
+                shadow[lit, pix], rays = self._shadow_kernel.trace(
                     geo.scene_casters, s.shadow_samples, stream_key(s.seed, frame_seed, pass_id),
-                    arrays.dr(), pix, lit)
+                    arrays.dr(), pix, lit, adaptive=s.adaptive)
         stats[f"{name}_pixels"] = int(len(np.unique(pix)))
         stats[f"{name}_pairs"] = int(len(pix))
-        self._stat(stats, name, time.perf_counter() - t0, s.shadow_samples * len(pix))
+        self._stat(stats, name, time.perf_counter() - t0, rays)
         return shadow
 
     def _ao(self, geo: FrameGeometry, radius: float, frame_seed: int, stats: dict, arrays=None, candidates=None,

@@ -7,6 +7,13 @@ point over the pixel's footprint in stratum k of the √N×√N grid and samples
 (a·k + b) mod N (b random per pair), and traces one shadow ray against the casters-only scene.
 Every light goes through the same code (a per-lane light table), so pairs of all lights share the
 wavefront and no lane is spent on a light that cannot be blocked.
+
+Adaptive (``adaptive`` > 0, beyond the book): the samples are visited in a nested order whose
+first 16 have one stratum in each cell of a 4×4 coarse grid over the pixel's footprint and the
+light (renderer/stratify.nested_stratum). A pair whose first batch is unanimous — all 16 rays
+blocked (umbra) or none (lit) — keeps that 0 or 1; only the others trace the remaining N − 16.
+The continuing lanes replay their own counter-based stream (advanced past the batch), so a
+pair's result does not depend on which other pairs continue.
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from qcusd.backend import mitsuba
 
 from .lights import ShotLights, sample_table
 from .rng import lane_rng
-from .stratify import grid_sample, permuted_stratum, random_offset
+from .stratify import grid_sample, nested_order, nested_stratum, permuted_stratum, random_offset
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402
@@ -32,8 +39,26 @@ class ShadowKernel:
         dr.eval(*self.table)
 
     def trace(self, casters: "mi.Scene", n_samples: int, key: int, gb: dict,
-              pixels: np.ndarray, lights: np.ndarray) -> np.ndarray:
-        """Visibility (P,) float32 of the pairs (pixels[j], lights[j]) (flat pixel indices)."""
+              pixels: np.ndarray, lights: np.ndarray, adaptive: bool = False) -> tuple[np.ndarray, int]:
+        """Visibility (P,) float32 of the pairs (pixels[j], lights[j]) (flat pixel indices), and
+        the number of shadow rays traced."""
+        batch = nested_order(n_samples) if adaptive else 0
+        if not batch:
+            return self._trace(casters, n_samples, key, gb, pixels, lights, 0, n_samples, False), \
+                n_samples * len(pixels)
+        first = self._trace(casters, n_samples, key, gb, pixels, lights, 0, batch, True) * batch
+        mixed = np.flatnonzero((first > 0) & (first < batch))
+        vis = np.where(first >= batch, 1.0, 0.0).astype(np.float32)
+        if len(mixed):
+            rest = self._trace(casters, n_samples, key, gb, pixels[mixed], lights[mixed], batch, n_samples,
+                               True) * (n_samples - batch)
+            total = first[mixed] + rest
+            vis[mixed] = np.where(total < n_samples, total / n_samples, 1.0)
+        return vis, batch * len(pixels) + (n_samples - batch) * len(mixed)
+
+    def _trace(self, casters, n_samples, key, gb, pixels, lights, k0: int, k1: int, nested: bool) -> np.ndarray:
+        """The mean visibility over loop indices [k0, k1) of the pairs (``nested``: the strata in
+        the adaptive order, else in their own)."""
         idx = mi.UInt32(np.ascontiguousarray(pixels, dtype=np.uint32))
         light = mi.UInt32(np.ascontiguousarray(lights, dtype=np.uint32))
         p = dr.gather(mi.Point3f, gb["position"], idx)
@@ -48,23 +73,27 @@ class ShadowKernel:
         # ------------------------------------------ the pair's stream and light permutation
         rng = lane_rng(key, idx, light)
         offset = random_offset(rng, n_samples)
+        if k0:
+            rng += 4 * k0  # PCG32 advance: past the first batch's four numbers per sample
 
         # ------------------------------------------ the sample loop
         def body(k, rng, acc):
-            u = grid_sample(k, n_samples, mi.Point2f(rng.next_float32(), rng.next_float32()))
+            st = nested_stratum(k, n_samples) if nested else k
+            u = grid_sample(st, n_samples, mi.Point2f(rng.next_float32(), rng.next_float32()))
             q = p + dx * (u.x - 0.5) + dy * (u.y - 0.5)
-            ul = grid_sample(permuted_stratum(k, n_samples, offset), n_samples,
+            ul = grid_sample(permuted_stratum(st, n_samples, offset), n_samples,
                              mi.Point2f(rng.next_float32(), rng.next_float32()))
             d, maxt = sample_table(self.table, light, q, ul)
             ray = mi.Ray3f(q, d)
             ray.maxt = maxt
             return k + 1, rng, acc + dr.select(casters.ray_test(ray), 0.0, 1.0)
 
-        _, _, acc = dr.while_loop((mi.UInt32(0), rng, dr.zeros(mi.Float, len(pixels))),
-                                  lambda k, *_: k < n_samples, body, labels=("k", "rng", "acc"),
+        _, _, acc = dr.while_loop((mi.UInt32(k0), rng, dr.zeros(mi.Float, len(pixels))),
+                                  lambda k, *_: k < k1, body, labels=("k", "rng", "acc"),
                                   label="qc shadow samples")
 
         # ------------------------------------------ fraction unblocked (exactly 1 if none)
-        vis = dr.select(acc < n_samples, acc / n_samples, 1.0)
+        count = k1 - k0
+        vis = dr.select(acc < count, acc / count, 1.0)
         dr.eval(vis)
         return np.asarray(vis, dtype=np.float32)

@@ -61,3 +61,33 @@ def permuted_stratum(k, n: int, offset) -> "mi.UInt32":
 def random_offset(rng: "mi.PCG32", n: int) -> "mi.UInt32":
     """A per-lane random stratum offset in [0, n)."""
     return dr.minimum(mi.UInt32(rng.next_float32() * n), n - 1)
+
+
+#: the side of the coarse grid of an adaptive first batch: its 4×4 = 16 samples, one per coarse cell
+COARSE = 4
+
+
+def nested_order(n: int) -> int:
+    """The first-batch size B of an adaptive run over n samples (0: n cannot be nested).
+
+    n must be a perfect square s² with s divisible by COARSE: the s×s grid is then COARSE×COARSE
+    coarse cells of f×f strata (f = s/COARSE), and :func:`nested_stratum` visits them so that
+    every block of B = COARSE² consecutive samples has one stratum in each coarse cell."""
+    side = math.isqrt(n)
+    if side * side != n or side % COARSE or side == COARSE:
+        return 0
+    return COARSE * COARSE
+
+
+def nested_stratum(j, n: int) -> "mi.UInt32":
+    """The stratum of loop index j (UInt32) in the nested order of :func:`nested_order`:
+    j = B·m + l, coarse cell l = (la, lb), fine offset m = (ma, mb) within it; stratum
+    (lb·f + mb)·s + la·f + ma. A bijection of [0, n), so a full run covers the same strata."""
+    side = math.isqrt(n)
+    f = side // COARSE
+    b = COARSE * COARSE
+    j = mi.UInt32(j)
+    l, m = j % b, j // b
+    ix = (l % COARSE) * f + m % f
+    iy = (l // COARSE) * f + m // f
+    return iy * side + ix

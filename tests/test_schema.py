@@ -94,6 +94,7 @@ EXPECTED = {
         "qc:render:spp": ("int", 4, None),
         "qc:render:mirrorLights": ("bool", False, None),
         "qc:render:bounce": ("bool", True, None),
+        "qc:render:adaptive": ("bool", True, None),
     },
 }
 CONCRETE = {"QcPlate": "Typed", "QcMock3D": "Imageable", "QcShadowModel": "Typed"}
@@ -126,7 +127,8 @@ EXPECTED_METHODS = {
                                  "GetIlluminationFormAttr", "GetBounceGainAttr"],
     "QcInsertAPI": ["GetCastsShadowsAttr", "GetReflectedAttr", "GetRefractedAttr"],
     "QcRenderSettingsAPI": ["GetShadowSamplesAttr", "GetAoSamplesAttr", "GetAoRadiusAttr",
-                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr"],
+                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr",
+                            "GetAdaptiveAttr"],
 }
 ALL_TYPES = list(EXPECTED)
 

@@ -26,6 +26,7 @@ def read_settings(ctx: ReadContext, prims) -> RenderSettings:
                 spp=int(ctx.value(api.GetSppAttr(), 4)),
                 mirror_lights=bool(ctx.value(api.GetMirrorLightsAttr(), False)),
                 bounce=bool(ctx.value(api.GetBounceAttr(), True)),
+                adaptive=bool(ctx.value(api.GetAdaptiveAttr(), True)),
             )
             # the sample counts' domains (qcusd.domains) were checked with every other value
             return RenderSettings(**values)
