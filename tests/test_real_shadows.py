@@ -12,10 +12,11 @@ from shotkit import make_shot
 
 import qcusd  # noqa: F401
 from qcusd import schema as qc
-from qcusd.authoring.real_shadows import find_real_shadows, lit_reference
+from qcusd.authoring.real_shadows import find_real_shadows
+from qcusd.lit_reference import lit_reference
 from qcusd.cli import main
 from qcusd.composite.encoding import linear_to_srgb, srgb_to_linear
-from qcusd.exceptions import AuthoringError
+from qcusd.exceptions import AuthoringError, QcusdError
 from qcusd.imageio import read_image, write_png
 
 W, H = 96, 64
@@ -64,7 +65,7 @@ def test_reference_follows_each_receiver_and_skips_unlabelled_pixels():
     ref = lit_reference(rgb, labels, 16)
     assert np.allclose(ref[10:, : W // 2 - 1], 1.0) and np.allclose(ref[10:, W // 2 + 1:], 0.25)
     assert np.isnan(ref[:4]).all()
-    with pytest.raises(AuthoringError, match="--radius 2"):
+    with pytest.raises(QcusdError, match="--radius 2"):
         lit_reference(rgb, labels, 2)
     with pytest.raises(AuthoringError, match="darker shadow"):
         find_real_shadows(rgb, labels, LIT, LIT, radius=16)

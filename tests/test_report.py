@@ -88,6 +88,28 @@ def test_report_from_an_exr_as_subprocess(tmp_path):
     assert j["source"] == exr and j["object_monotonicity"]["pixels"] > 0
 
 
+def test_report_on_a_lossy_exr_passes_a_and_crops_at_full_resolution(tmp_path, capsys):
+    """A default (DWAA) render's EXR: its lossy noise far from the object must not fail (a); the
+    sheet shows the --crop rectangle at full resolution."""
+    assert main(["render", CAUSTICS, "-o", str(tmp_path), "-q", "--spp", "1", "--compression", "dwaa"]) == 0
+    capsys.readouterr()
+    out = str(tmp_path / "r.png")
+    assert main(["report", CAUSTICS, "1", "--exr", str(tmp_path / "caustics.0001.exr"), "-o", out, "--json",
+                 "--crop", "40,30,200,120"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    p = r["proportionality_outside"]
+    assert r["lossy_tolerance"] > 0 and min(p["R"], p["G"], p["B"]) == 1.0
+    from qcusd.imageio import image_info
+    from qcusd.report.sheet import LABEL_HEIGHT
+
+    info = image_info(out)
+    rows = -(-len(r["tiles"]) // 4)
+    assert info.width == 4 * (200 + 4) + 4 and info.height == rows * (120 + LABEL_HEIGHT + 4) + 4
+    assert main(["report", CAUSTICS, "1", "--exr", str(tmp_path / "caustics.0001.exr"), "-o", out,
+                 "--crop", "600,30,200,120"]) == 2
+    assert "--crop 600,30,200,120: expected a rectangle inside" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("argv,msg", [
     (["x"], "expected a number"),
     (["7"], "not one of the shot's frames"),
@@ -146,15 +168,18 @@ def test_shadow_ratios_are_measured_against_the_plates_real_shadows():
     assert abs(row2["max_difference"] - 0.1) < 0.01 and abs(row2["mean_difference"] - 0.1 / 3) < 0.01
 
 
-def test_shadow_ratios_fall_back_to_the_sampled_colours_without_a_real_shadow():
+def test_shadow_ratios_without_a_real_shadow_claim_no_match():
+    """Without a real shadow in the plate there is nothing to check the new shadow against: its
+    ratio is the sampled colours' by construction, so (b) must not report a "match" of 0."""
     comp, plate, shadow, ao, alpha, lights, sms = _sunlit_ground((0.3, 0.3, 0.3), (0.5, 0.5, 0.5))
     lights[0].shadow_mask = None  # the plate shows no shadow of that light
     plate = np.broadcast_to(plate[0, 0], plate.shape).copy()
     comp = plate.copy()
     comp[shadow[0] == 0] *= 0.5
     (row,) = shadow_ratios(comp, plate, shadow, ao, alpha, lights, sms, lambda k: np.ones(ao.shape, bool))
-    assert row["reference"] == "sampled colours" and row["plate_ratio"] is None
-    assert row["max_difference"] < 1e-6
+    assert row["reference"] is None and row["plate_ratio"] is None
+    assert row["mean_difference"] is None and row["max_difference"] is None
+    assert np.allclose(row["ratio"], 0.5, atol=1e-6)
 
 
 def test_plate_shadow_ratios_leave_out_mask_edges():

@@ -7,7 +7,8 @@ import itertools
 import numpy as np
 
 from qcusd.algebra import qualitative_proportionality
-from qcusd.imageops import box_sum, dilate
+from qcusd.imageops import dilate
+from qcusd.lit_reference import lit_reference
 from qcusd.imageops import erode as erode_mask
 
 #: Pairs drawn for the sampled proportionality estimates (exact counts above this are slow).
@@ -28,15 +29,19 @@ def predicted_change(shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray, 
     return dilate(m, radius) if radius > 0 else m
 
 
-def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.ndarray) -> dict:
+def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.ndarray, *,
+                            tolerance: float = 0.0) -> dict:
     """(a) Q_comp ∝+ Q_plate per channel over the pixels outside ``changed`` (exact count), and
-    the largest absolute difference there. 1.0 = qualitatively proportional."""
+    the largest absolute difference there. 1.0 = qualitatively proportional. ``tolerance``: a
+    composite value within this of the plate's counts as the plate's (a lossy EXR's noise)."""
     keep = ~changed
     out = {"pixels": int(keep.sum())}
     fr = []
     for c, name in enumerate("RGB"):
         x = plate[..., c][keep].astype(np.float64)
         y = comp[..., c][keep].astype(np.float64)
+        if tolerance > 0:
+            y = np.where(np.abs(y - x) <= tolerance, x, y)
         fr.append(qualitative_proportionality(x, y))
         out[name] = fr[-1]
     out["min"] = float(min(fr)) if fr else 1.0
@@ -44,25 +49,32 @@ def outside_proportionality(comp: np.ndarray, plate: np.ndarray, changed: np.nda
     return out
 
 
+#: block size (px) of the plate's local lit reference in (b), and the luminance band averaged in
+#: each block (its lit pixels only: a trimmed mean, highlights and reflections out)
+LIT_RADIUS = 32
+LIT_TRIM = (5.0, 95.0)
+
+
 def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=None, threshold: float = 0.02,
                         erode: int = 2, min_pixels: int = 20, radius: int | None = None) -> dict:
     """The plate's own shadow colour ratios in one shadow-model region (Ch. 3.1, 12): for each
     light combination c that the plate's shadow masks o_i show there (bits 1 = lit, light i at
-    bit i), the median over its pixels of plate / (the mean of the fully lit pixels of the region
-    within ``radius`` px), per channel. The local lit reference keeps a light's fall-off and slow
-    shading changes out of the ratio (default radius: a quarter of the plate's smaller side).
+    bit i), the median over its pixels of plate / (the local lit colour of the region), per
+    channel. The local lit reference (:mod:`qcusd.lit_reference`, blocks of ``radius`` px, default
+    LIT_RADIUS) comes from the fully lit pixels of the same region, the darkest and brightest 5 %
+    of each block (highlights, reflections) left out, so a light's fall-off and slow shading
+    changes stay out of the ratio.
     Pixels within ``erode`` px of a mask edge (penumbrae, JPEG ringing) and non-finite pixels
-    are left out, as are pixels with fewer than ``min_pixels`` lit pixels around them; a
-    combination with fewer than ``min_pixels`` pixels, or whose ratio is not finite (a black
-    lit reference), is absent. ``masks[i]`` None means light i lights the whole plate.
+    are left out; a combination with fewer than ``min_pixels`` pixels, or whose ratio is not
+    finite (a black lit reference), is absent. ``masks[i]`` None means light i lights the whole
+    plate.
 
     Returns {combination index: (ratio (3,), pixel count)}. The region is assumed to be one
     material, as the book's shadow models are.
     """
     dec = decode or (lambda v: np.asarray(v, np.float64))
     n = len(masks)
-    h, w = region.shape
-    r = max(4, min(h, w) // 4) if radius is None else radius
+    r = LIT_RADIUS if radius is None else radius
     states = []
     for m in masks:
         if m is None:
@@ -84,12 +96,12 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
     lit = select(full)
     if not lit.any():
         return {}
-    weight = box_sum(lit.astype(np.float64), r)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        local_lit = box_sum(np.where(lit[..., None], rgb, 0.0), r) / weight[..., None]
+    # the reference from the lit pixels only: the shadowed ones are not in its labels, and the
+    # blocks they fill take their lit neighbours' levels
+    local_lit = lit_reference(rgb, np.where(lit, 0, -1), r, cover=region & finite, percentiles=LIT_TRIM)
     out = {}
     for idx in range(full):
-        sel = select(idx) & (weight >= min_pixels - 0.5)
+        sel = select(idx) & np.all(np.isfinite(local_lit), axis=-1)
         count = int(sel.sum())
         if count >= min_pixels:
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -101,15 +113,17 @@ def plate_shadow_ratios(plate: np.ndarray, region: np.ndarray, masks, *, decode=
 
 def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: np.ndarray, obj_alpha: np.ndarray,
                   lights, shadow_models, region_of, *, decode=None, threshold: float = 0.02,
-                  min_pixels: int = 20, min_ao: float = 0.5, shadow_plate: np.ndarray | None = None) -> list[dict]:
+                  min_pixels: int = 20, min_ao: float = 0.5, shadow_plate: np.ndarray | None = None,
+                  lit_radius: int | None = None) -> list[dict]:
     """(b) For every shadow model and every light combination c that the new shadows produce on
     pixels the plate shows fully lit (o = 1, no object, ambient visibility A ≥ ``min_ao``): the
     per-channel ratio composite/plate there with the ambient pyramid factored out
     ((ratio − C_A/F(1…1)·(1 − A))/A; median over the pixels), against the plate's own ratio
     for c measured from its real shadows (``plate_shadow_ratios``: the lights' shadow masks in
     the model's region). Mean and max absolute difference over the channels are taken against
-    that measurement; where the plate shows no real shadow of combination c, against the
-    sampled colours' ratio colors[c]/colors[all lit] instead (``reference`` says which).
+    that measurement; where the plate shows no real shadow of combination c (no shadow masks,
+    or none of c) there is nothing to compare with — the new shadow's ratio is the sampled
+    colours' by construction — and ``reference`` and the differences are None.
     Every row also gives ``model_ratio`` (the sampled colours') and, where measured,
     ``model_vs_plate`` — how well the sampled colours themselves fit the plate's shadows.
 
@@ -130,7 +144,7 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
         masks = [getattr(by_index.get(li), "shadow_mask", None) for li in sm.light_indices]
         measured_plate = plate_shadow_ratios(plate if shadow_plate is None else shadow_plate, whole, masks,
                                              decode=decode, threshold=threshold,
-                                             min_pixels=min_pixels)
+                                             min_pixels=min_pixels, radius=lit_radius)
         region = whole & free
         lit_old = np.ones_like(region)
         v = []
@@ -170,8 +184,12 @@ def shadow_ratios(comp: np.ndarray, plate: np.ndarray, shadow: np.ndarray, ao: n
                             "plate_pixels": plate_px,
                             "model_vs_plate": float(np.max(np.abs(model - ref)))})
             else:
-                ref = model
-                row.update({"reference": "sampled colours", "plate_ratio": None})
+                # no real shadow of this combination to compare with: the new shadow's ratio is
+                # the sampled colours' by construction, so a difference would measure nothing
+                row.update({"reference": None, "plate_ratio": None, "mean_difference": None,
+                            "max_difference": None})
+                rows.append(row)
+                continue
             diff = np.abs(new - ref)
             row.update({"mean_difference": float(diff.mean()), "max_difference": float(diff.max())})
             rows.append(row)

@@ -69,8 +69,50 @@ def _extra_tiles(layers: dict) -> list:
     return [(names[k], v[..., :3] if v.ndim == 3 else v) for k, v in layers.items() if v is not None]
 
 
+#: the widest tile of the contact sheet by default (full resolution up to this)
+TILE_LIMIT = 960
+#: (a) on a lossy EXR: composite values this close to the plate's count as the plate's (DWA moves
+#: pixels far from the object by up to 6/255, measured on a default render)
+LOSSY_TOLERANCE = 8.0 / 255.0
+
+
+def _lossy(path: str) -> bool:
+    """Whether any part of the EXR is written with a lossy compression."""
+    import OpenImageIO as oiio
+
+    from qcusd.imageio import LOSSY_COMPRESSIONS
+
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        oiio.geterror()
+        return False
+    try:
+        n, lossy = 0, False
+        while inp.seek_subimage(n, 0):
+            kind = str(inp.spec().getattribute("compression") or "").split(":")[0].lower()
+            lossy |= kind in LOSSY_COMPRESSIONS
+            n += 1
+        return lossy
+    finally:
+        inp.close()
+
+
+def _crop(text: str | None, shape) -> tuple[slice, slice] | None:
+    if text is None:
+        return None
+    try:
+        x, y, w, h = (int(v) for v in text.split(","))
+    except ValueError:
+        raise QcusdError(f"--crop {text!r}: expected x,y,w,h (integer plate pixels)") from None
+    H, W = shape
+    if not (w > 0 and h > 0 and 0 <= x and 0 <= y and x + w <= W and y + h <= H):
+        raise QcusdError(f"--crop {text}: expected a rectangle inside the {W}x{H} plate")
+    return slice(y, y + h), slice(x, x + w)
+
+
 def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: str | None = None,
-               spp: int | None = None) -> dict:
+               spp: int | None = None, crop: str | None = None, tile_width: int | None = None,
+               lit_radius: int | None = None) -> dict:
     from qcusd.composite import srgb_to_linear
     from qcusd.imageio import write_png
     from qcusd.shot import open_shot
@@ -106,7 +148,8 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     also |= _under_changes(exr, result, shape)
     also |= _bleed_changes(exr, result, shape)
     changed = predicted_change(shadow, ao, obj[..., 3], also=also)
-    prop = outside_proportionality(comp, plate, changed)
+    tolerance = LOSSY_TOLERANCE if exr is not None and _lossy(exr) else 0.0
+    prop = outside_proportionality(comp, plate, changed, tolerance=tolerance)
 
     regions = []
     for sm in shot.shadow_models:
@@ -124,7 +167,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
         vis = shadow[i] if 0 <= i < shadow.shape[0] else np.ones(shape, np.float32)
         base = result.plate if result is not None else apply_caustics(plate, caustic_free, vis)
     ratios = shadow_ratios(comp, base, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
-                           lambda k: regions[k], decode=decode, shadow_plate=caustic_free)
+                           lambda k: regions[k], decode=decode, shadow_plate=caustic_free, lit_radius=lit_radius)
     mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a,
                                bounce=_bounce(exr, result))
 
@@ -142,16 +185,22 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     tiles.append(("changed region", changed.astype(np.float32)))
     if output is None:
         output = os.path.join("out", shot.name, f"{shot.frame_name(t)}.report.png")
-    write_png(output, contact_sheet(tiles, width=min(360, shape[1])))
+    window = _crop(crop, shape)
+    if window is not None:
+        tiles = [(name, np.asarray(img)[window]) for name, img in tiles]
+    if tile_width is not None and tile_width < 16:
+        raise QcusdError(f"--tile-width {tile_width}: expected at least 16 px")
+    full = shape[1] if window is None else window[1].stop - window[1].start
+    write_png(output, contact_sheet(tiles, width=min(tile_width or TILE_LIMIT, full)))
 
-    mean_diff = [r["mean_difference"] for r in ratios]
-    max_diff = [r["max_difference"] for r in ratios]
+    mean_diff = [r["mean_difference"] for r in ratios if r["mean_difference"] is not None]
+    max_diff = [r["max_difference"] for r in ratios if r["max_difference"] is not None]
     return {
         "shot": shot_path, "frame": t, "source": source, "contact_sheet": output,
         "tiles": [name for name, _ in tiles],
         "color_space": shot.plate.color_space,
         "changed_pixels": int(changed.sum()), "total_pixels": int(changed.size),
-        "proportionality_outside": prop,
+        "proportionality_outside": prop, "lossy_tolerance": tolerance, "crop": crop,
         "shadow_ratios": ratios,
         "shadow_ratio_difference": {"mean": float(np.mean(mean_diff)) if mean_diff else None,
                                     "max": float(np.max(max_diff)) if max_diff else None},
@@ -161,25 +210,30 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
 
 def format_report(r: dict) -> list[str]:
     p = r["proportionality_outside"]
+    tol = r.get("lossy_tolerance") or 0.0
     lines = [f"{r['shot']} frame {r['frame']:g} ({r['source']}): contact sheet {r['contact_sheet']}",
              f"  tiles: {', '.join(r['tiles'])}",
              (f"(a) qualitative proportionality composite ∝+ plate outside the changed region "
-              f"({p['pixels']} px): R {p['R']:.6f} G {p['G']:.6f} B {p['B']:.6f} (must be 1.0); "
-              f"max |difference| {p['max_abs_difference']:.3g}")]
+              f"({p['pixels']} px): R {p['R']:.6f} G {p['G']:.6f} B {p['B']:.6f} (must be 1.0"
+              + (f"; differences within {tol * 255:.0f}/255 of a lossy EXR count as none" if tol else "")
+              + f"); max |difference| {p['max_abs_difference']:.3g}")]
     if r["shadow_ratios"]:
         lines.append("(b) new-shadow colour ratios (composite/plate where the plate was lit) vs the plate's own "
-                     "shadows (its shadow masks), else vs the sampled colours:")
+                     "shadows (its shadow masks):")
         for row in r["shadow_ratios"]:
-            if row["plate_ratio"] is not None:
-                ref = (f"plate {_c(row['plate_ratio'])} ({row['plate_pixels']} px; sampled colours "
-                       f"{_c(row['model_ratio'])}, max off {row['model_vs_plate']:.4f})")
-            else:
-                ref = f"sampled colours {_c(row['model_ratio'])} (no such shadow in the plate)"
-            lines.append(f"    {row['shadow_model']} L{row['lights']} = {row['combination']} ({row['pixels']} px): "
-                         f"ratio {_c(row['ratio'])} vs {ref}: mean diff "
+            head = f"    {row['shadow_model']} L{row['lights']} = {row['combination']} ({row['pixels']} px): "
+            if row["plate_ratio"] is None:
+                lines.append(head + f"ratio {_c(row['ratio'])}; no real shadow of this combination in the plate's "
+                             "shadow masks, so nothing to check it against (qcusd shadows finds the plate's shadows "
+                             "for qc:light:shadowMask)")
+                continue
+            ref = (f"plate {_c(row['plate_ratio'])} ({row['plate_pixels']} px; sampled colours "
+                   f"{_c(row['model_ratio'])}, max off {row['model_vs_plate']:.4f})")
+            lines.append(head + f"ratio {_c(row['ratio'])} vs {ref}: mean diff "
                          f"{row['mean_difference']:.4f}, max {row['max_difference']:.4f}")
         d = r["shadow_ratio_difference"]
-        lines.append(f"    overall: mean {d['mean']:.4f}, max {d['max']:.4f}")
+        lines.append(f"    overall: mean {d['mean']:.4f}, max {d['max']:.4f}" if d["mean"] is not None
+                     else "    overall: no combination has a real shadow in the plate to compare with")
     else:
         lines.append("(b) no new shadow falls on a lit region of a shadow model")
     m = r["object_monotonicity"]
