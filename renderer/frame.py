@@ -281,7 +281,7 @@ class FrameRenderer:
             if len(pix):
                 shadow[lit, pix], rays = self._shadow_kernel.trace(
                     geo.scene_casters, s.shadow_samples, stream_key(s.seed, frame_seed, pass_id),
-                    arrays.dr(), pix, lit, adaptive=s.adaptive)
+                    arrays.dr(), pix, lit, adaptive=s.adaptive, shape=(arrays.height, arrays.width))
         stats[f"{name}_pixels"] = int(len(np.unique(pix)))
         stats[f"{name}_pairs"] = int(len(pix))
         self._stat(stats, name, time.perf_counter() - t0, rays)

@@ -91,3 +91,18 @@ def nested_stratum(j, n: int) -> "mi.UInt32":
     ix = (l % COARSE) * f + m % f
     iy = (l // COARSE) * f + m // f
     return iy * side + ix
+
+
+def nested_partner(j, n: int, offset) -> "mi.UInt32":
+    """The second pattern's stratum (the light sample of shadow sample j) in the nested order: its
+    coarse cell (a·l + o₁) mod B and fine index (a′·m + o₂) mod (n/B), for j = B·m + l, with
+    a, a′ coprime to B and n/B and the per-pair offset o₁ = offset mod B, o₂ = offset div B. So
+    every batch of B samples covers every coarse cell of the light as well as of the pixel,
+    decorrelated from the pixel's (a bijection of [0, n) too)."""
+    b = COARSE * COARSE
+    fine = n // b
+    j, offset = mi.UInt32(j), mi.UInt32(offset)
+    l, m = j % b, j // b
+    l2 = (l * coprime_multiplier(b) + offset % b) % b
+    m2 = (m * coprime_multiplier(fine) + offset // b) % fine
+    return nested_stratum(m2 * b + l2, n)
