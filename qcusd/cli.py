@@ -12,6 +12,7 @@ import sys
 
 from .exceptions import QcusdError
 from .limits import IMAGE_PIXELS_ENV, set_max_image_pixels
+from .log import FORMATS, LEVELS, cli_logging
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -54,7 +55,26 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("--max-image-pixels", type=int, default=None, metavar="N",
                              help=f"largest image (plate, mask, map) read, in pixels (default: 2^28; "
                                   f"${IMAGE_PIXELS_ENV} too)")
+        _logging_options(command)
     return parser
+
+
+def _logging_options(p: argparse.ArgumentParser) -> None:
+    """Every command's messages go through logging (qcusd.log): how much, and in what form."""
+    g = p.add_argument_group("logging")
+    g.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more messages: -v is --log-level debug")
+    g.add_argument("--log-level", choices=tuple(LEVELS), default=None,
+                   help="the least severe message shown (default: info; progress lines are info)")
+    g.add_argument("--log-format", choices=FORMATS, default="text",
+                   help="text lines, or one JSON object per line on stderr for farm log scrapers "
+                        "(bad input still ends in one plain 'qcusd: error: …' line)")
+
+
+def _log_level(args) -> str:
+    if args.log_level is not None:
+        return args.log_level
+    return "debug" if getattr(args, "verbose", 0) else "info"
 
 
 def _version() -> str:
@@ -200,7 +220,8 @@ def _main(argv: list[str] | None) -> int:
     try:
         if getattr(args, "max_image_pixels", None) is not None:
             set_max_image_pixels(args.max_image_pixels)
-        return int(args.func(args))
+        with cli_logging(_log_level(args), getattr(args, "log_format", "text")):
+            return int(args.func(args))
     except QcusdError as exc:
         return _error(str(exc))
     except MemoryError:  # the last line of defence: limits are checked before allocating

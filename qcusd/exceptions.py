@@ -32,3 +32,13 @@ class RenderError(QcusdError):
 class RendererParameterError(RenderError, ValueError):
     """The renderer was handed a bad parameter (its message names it: ``qc_aov: parameter
     'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""
+
+
+class SchemaRegistryError(ShotError):
+    """USD's schema registry does not know qcusd's schemas in this process (it was built before
+    ``import qcusd`` registered them); the message says how to start the host instead."""
+
+
+class SettingsError(QcusdError, ValueError):
+    """A render or output setting of the Python API or the console tool is unknown or out of its
+    range (its message names it and what is accepted); a ValueError too."""

@@ -29,11 +29,14 @@ from ..limits import MAX_FRAMES, MAX_WORKERS
 from ..vocabulary import MAX_SAMPLES
 from .naming import check_product_layers, output_stems, product_layers, product_problems
 from .outputs import OutputError, check_output_folder
+from ..log import fields, get_logger
 from .progress import Progress
 from .sidecar import check_frame, settings_hash, shot_hash
-from .worker import ChunkTask, ShotJob, one_line, render_chunk
+from .worker import ChunkTask, ShotJob, job_source, one_line, render_chunk
 
 EXIT_FAILED_FRAMES = 1
+
+log = get_logger("batch")
 
 
 @dataclass
@@ -54,7 +57,8 @@ class BatchOptions:
     allow_absolute_output: bool = False  # product names may resolve outside out_dir
 
 
-def _check_options(o: BatchOptions) -> None:
+def check_options(o: BatchOptions) -> None:
+    """QcusdError naming the first option out of its range (the CLI's and the Python API's)."""
     if o.compression not in EXR_COMPRESSIONS:
         raise QcusdError(f"--compression {o.compression!r}: expected one of {', '.join(EXR_COMPRESSIONS)}")
     if o.spp is not None and not 1 <= o.spp <= MAX_SAMPLES:
@@ -101,19 +105,20 @@ def _check_plates(shot, times) -> None:
         raise ShotError(f"{where}: {exc}") from None
 
 
-def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None) -> int:
-    """Render a shot's frames; 0 when every frame is complete, 1 when some failed (listed)."""
+def run_batch(path, opts: BatchOptions | None = None, *, out=None, err=None) -> int:
+    """Render a shot's frames; 0 when every frame is complete, 1 when some failed (listed).
+    ``path``: the shot's file, or a ``Usd.Stage`` (shipped to the workers flattened)."""
     from .. import __version__
     from ..shot import open_shot
 
     opts = opts or BatchOptions()
     out = out or sys.stdout
     err = err or sys.stderr
-    _check_options(opts)
+    check_options(opts)
     shot = open_shot(path)
     if opts.frames is None:
         if len(shot.frames) > MAX_FRAMES:
-            raise QcusdError(f"{path}: the stage's range {shot.frames[0]:g}-{shot.frames[-1]:g} (startTimeCode, "
+            raise QcusdError(f"{shot.path}: the stage's range {shot.frames[0]:g}-{shot.frames[-1]:g} (startTimeCode, "
                              f"endTimeCode) has {len(shot.frames)} frames (expected at most {MAX_FRAMES} in one "
                              "batch: render it in parts with --frames)")
         times = list(shot.frames)
@@ -145,8 +150,9 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
         raise QcusdError(problems[0])
     layers = product_layers(shot)
     check_product_layers(layers)
-    job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
-                  opts.compression, bool(opts.preview), layers=layers)
+    job_path, flat = job_source(path)
+    job = ShotJob(job_path, shot_hash(shot), settings_hash(settings), opts.spp,
+                  opts.compression, bool(opts.preview), layers=layers, flat=flat)
 
     def files_of(t):
         return [stems[t] + ".exr"] + ([stems[t] + ".png"] if opts.preview else [])
@@ -198,7 +204,7 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
                 remove_temporaries(stems[t] for t in todo if t not in records)
         raise_if_stopped()  # a stop swallowed during the last frames or the pool's shutdown
         total = _time.perf_counter() - t_start
-        summary = _summary(path, shot_name, job, backend, times, records, failed, total)
+        summary = _summary(job.path, shot_name, job, backend, times, records, failed, total)
         summary_path = os.path.join(out_dir, f"{shot_name}.summary.json")
         try:
             with atomic_path(summary_path) as tmp, open(tmp, "w") as f:
@@ -219,8 +225,9 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
         raise_if_stopped()  # never a success status for a stopped render
         print(line, file=out)
         if failed:
-            print(f"qcusd: {len(failed)} frame{'s' if len(failed) != 1 else ''} failed: "
-                  f"{', '.join(frame_label(t) for t in sorted(failed))} (see {summary_path})", file=err)
+            log.error(f"qcusd: {len(failed)} frame{'s' if len(failed) != 1 else ''} failed: "
+                      f"{', '.join(frame_label(t) for t in sorted(failed))} (see {summary_path})",
+                      extra=fields(event="frames_failed", frames=sorted(failed), summary=summary_path))
             return EXIT_FAILED_FRAMES
         return 0
     finally:
@@ -249,13 +256,14 @@ def _run(executor, job: ShotJob, todo: list[float], stems: dict, opts: BatchOpti
         counter[t] += 1
         if counter[t] <= opts.retries:
             bar.message(f"qcusd: frame {frame_label(t)} failed ({reason}); retrying "
-                        f"({counter[t]}/{opts.retries})")
+                        f"({counter[t]}/{opts.retries})", event="frame_retry", frame=t, error=reason)
             again.append(item)
         else:
             failed[t] = reason
             records[t] = {"frame": t, "status": "failed", "stem": stems[t], "error": reason,
                           "attempts": attempts[t] + deaths[t]}
-            bar.message(f"qcusd: frame {frame_label(t)} failed: {reason}")
+            bar.message(f"qcusd: frame {frame_label(t)} failed: {reason}", event="frame_failed", frame=t,
+                        error=reason)
 
     def submit(frames: list[float], alone: bool) -> None:
         nonlocal generation
@@ -327,7 +335,7 @@ def _summary(path, name, job, backend, times, records, failed, total) -> dict:
         r["stem"] = os.path.basename(r.get("stem", "") or "")
         frames.append(r)
     return {
-        "shot": os.path.abspath(path),
+        "shot": path,  # the job's: a file's absolute path, or an in-memory stage's identifier
         "name": name,
         "shot_hash": job.shot_hash,
         "settings_hash": job.settings_hash,

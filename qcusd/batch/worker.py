@@ -3,8 +3,10 @@
 Each worker process keeps a :class:`~qcusd.pipeline.ShotContext` per shot (keyed by the shot's
 path, shot hash and spp), built by the first task that needs it and reused by every later
 frame: only the first frame in a process pays for reading the shot, the G-buffer, the proxy
-BVH and the kernels' JIT. A shot is opened by the worker itself from its path (a pxr stage
-cannot be pickled), so the same task runs in-process, in a process pool or on a Dask worker.
+BVH and the kernels' JIT. A shot is opened by the worker itself (a pxr stage cannot be pickled):
+from its path, or — for a stage a host has open, saved or not — from the flattened layer string
+the job carries (:class:`~qcusd.reading.memory.FlatShot`), so unsaved edits reach every worker
+and the same task runs in-process, in a process pool or on a Dask worker.
 
 Test hooks (inert unless set; used by tests/test_batch_*.py):
 
@@ -32,6 +34,12 @@ import traceback
 from dataclasses import dataclass, field
 
 from ..exceptions import QcusdError
+from ..log import fields, get_logger
+from ..reading.memory import FlatShot, flatten, open_flat
+
+from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
+
+log = get_logger("batch")
 
 _LOCK = threading.Lock()  # one frame at a time per process (Dr.Jit runs its own thread pool)
 _CONTEXTS: dict[tuple, object] = {}
@@ -49,6 +57,16 @@ class ShotJob:
     preview: bool = True
     threads: int | None = None  # Dr.Jit threads per worker process (None: its default, all cores)
     layers: tuple[str, ...] | None = None  # the RenderProduct's orderedVars (None: every layer)
+    flat: FlatShot | None = None  # a host's stage, flattened: opened from this instead of path
+
+
+def job_source(source) -> tuple[str, FlatShot | None]:
+    """(path, flat) for a ShotJob: a shot file's absolute path, or for a ``Usd.Stage`` its label
+    and the stage flattened to one layer string (every edit, saved or not, travels with it)."""
+    if isinstance(source, Usd.Stage):
+        flat = flatten(source)
+        return flat.label, flat
+    return os.path.abspath(os.fspath(source)), None
 
 
 @dataclass
@@ -79,7 +97,9 @@ def shot_context(job: ShotJob, time: float | None = None):
 
             if dr.thread_count() != job.threads:
                 dr.set_thread_count(job.threads)
-        ctx = ShotContext(open_shot(job.path), spp=job.spp, time=time)
+        shot = open_shot(open_flat(job.flat), name=job.flat.name) if job.flat else open_shot(job.path)
+        log.debug("%s: shot read in process %s", job.path, worker_id(), extra=fields(shot=job.path))
+        ctx = ShotContext(shot, spp=job.spp, time=time)
         _CONTEXTS[key] = ctx
     return ctx
 

@@ -4,7 +4,8 @@ order (so problems are listed in the same order every time).
 
 ``read_shot(path)`` opens the stage (:mod:`qcusd.reading.layers`) and returns a Shot with every
 problem found on the way (``Shot.problems``); ``open_shot`` does the same but raises
-:class:`~qcusd.exceptions.ShotError` on the first problem, for the commands that render.
+:class:`~qcusd.exceptions.ShotError` on the first problem, for the commands that render. Both
+also take a ``Usd.Stage`` a host has open (saved or not, :mod:`qcusd.reading.memory`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import schema as qc
-from ..exceptions import RenderError
+from ..exceptions import RenderError, ShotError
 from ..frames import FrameRange, frame_label
 from ..imageio import read_image
 from ..limits import MAX_PRIMS
@@ -27,6 +28,7 @@ from .context import ReadContext
 from .files import shot_files
 from .frame import Frame
 from .layers import open_stage
+from .memory import name_of_file, stage_label, stage_name
 from .lights import LightViews, read_lights
 from .metadata import check_stage_metadata, read_frames, time_code_range
 from .objects import CGObject, read_meshes, read_objects
@@ -79,7 +81,7 @@ class Shot(LightViews):
         itself when nothing is animated."""
         if not self.animated or float(time) == self.time or self.stage is None:
             return self
-        return read_stage(self.stage, self.path, time=float(time), checked=self.checked)
+        return read_stage(self.stage, self.path, time=float(time), checked=self.checked, name=self.name)
 
     def at(self, time: float) -> "Shot":
         """The shot with its camera, proxies and lights (and everything else) read at ``time``;
@@ -123,22 +125,32 @@ class Shot(LightViews):
         return f"{self.name}.{frame_label(time)}"
 
 
-def open_shot(path: str) -> Shot:
+def open_shot(source: "str | os.PathLike | Usd.Stage", *, name: str | None = None) -> Shot:
     """Read a shot and raise ShotError naming the first problem, if there is any."""
-    shot = read_shot(path)
+    shot = read_shot(source, name=name)
     shot.problems.raise_first()
     return shot
 
 
-def read_shot(path: str) -> Shot:
-    """Read a shot, collecting every problem instead of stopping at the first."""
-    return read_stage(open_stage(path), path)
+def read_shot(source: "str | os.PathLike | Usd.Stage", *, name: str | None = None) -> Shot:
+    """Read a shot, collecting every problem instead of stopping at the first. ``source``: the
+    shot's file, opened safely (:func:`~qcusd.reading.layers.open_stage`), or a stage a host has
+    open, read as it is now (unsaved edits included). ``name``: the shot's name (default: from
+    its file, or from an in-memory root layer's display name)."""
+    if isinstance(source, Usd.Stage):
+        return read_stage(source, stage_label(source), name=name or stage_name(source))
+    if not isinstance(source, (str, os.PathLike)):
+        raise ShotError(f"{source!r}: expected a USD shot's path or a Usd.Stage")
+    path = os.fspath(source)
+    return read_stage(open_stage(path), path, name=name)
 
 
-def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checked: frozenset | None = None) -> Shot:
+def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checked: frozenset | None = None,
+               name: str | None = None) -> Shot:
     """The shot on ``stage`` (``path``: its file, for messages and its name) read at ``time``
     (default: its first frame). ``checked``: what a first read found (see ``Shot.checked``);
-    without it every property is validated, at every time sample."""
+    without it every property is validated, at every time sample. ``name``: the shot's name
+    (default: from ``path``)."""
     problems = Problems()
     ctx = ReadContext(stage, path, read_frames(stage, path, problems), problems, time=time, checked=checked)
     prims = []
@@ -162,9 +174,7 @@ def read_stage(stage: Usd.Stage, path: str, *, time: float | None = None, checke
     proxies = read_proxies(ctx, prims, camera, sm_index)
     materials, objects, mat_of_mesh = read_objects(ctx, prims, sm_index)
     settings = read_settings(ctx, prims)
-    name = os.path.splitext(os.path.basename(ctx.path))[0]
-    if name == "shot":  # shots/<name>/shot.usda -> <name>
-        name = os.path.basename(os.path.dirname(os.path.abspath(ctx.path))) or name
+    name = name or name_of_file(ctx.path)
     return Shot(ctx.path, name, plate, camera, proxies, lights, shadow_models, materials, objects,
                 settings, ctx.frames, ctx.problems, ctx.stage, mat_of_mesh, ctx.animated, ctx.time,
                 frozenset(ctx.bad_attrs), read_product(stage), product_problems(stage), time_code_range(stage))
