@@ -94,8 +94,10 @@ def open_shot(stage_or_path: "str | os.PathLike | Usd.Stage", *, base_dir: "str 
     """The shot, validated as ``qcusd check`` validates it; the first problem raises
     :class:`~qcusd.exceptions.ShotError` (or a subclass) with the console tool's message.
 
-    ``stage_or_path``: a shot file (opened safely, as the console tool opens it), or a
-    ``Usd.Stage`` read as it is now, unsaved edits included. Relative asset paths of a saved
+    ``stage_or_path``: a shot file (opened safely, as the console tool opens it, through USD's
+    layer registry: a layer this process already has open — edited in the host, say — is read
+    as it is, as ``Usd.Stage.Open`` would), or a ``Usd.Stage`` read as it is now, unsaved edits
+    included. Relative asset paths of a saved
     stage resolve against its layers, as USD resolves them. Those of an in-memory stage
     (anonymous root layer) resolve against ``base_dir`` when given — qcusd then reads a
     flattened copy anchored there — and otherwise against the current working directory, as USD
