@@ -1,6 +1,6 @@
 """A Nuke script (.nk) that breaks a qcusd EXR out into its comp tree: a Read of the frame, the
 composite into rgba, a Shuffle2 per light putting that light's shadow visibility into rgb, and a
-Merge (multiply) of them — every light's new shadow as one matte — plus a Read of the plate.
+chain of Merge2 multiplies of them — every light's new shadow as one matte — plus a Read of the plate.
 
 The tree is built from the EXR's own channel names (read from its header with OpenImageIO), so
 it follows whatever the file holds: ``comp.R…`` or an unprefixed ``R,G,B,A`` composite, per-light
@@ -57,12 +57,29 @@ def exr_layout(path: str) -> ExrLayout:
 
 def nuke_channel(name: str) -> str:
     """An EXR channel as Nuke names it: R/G/B/A become red/green/blue/alpha in every layer
-    (``R`` → ``rgba.red``, ``obj.R`` → ``obj.red``, ``ao.A`` → ``ao.alpha``); other channels keep
-    their name (``shadow.L0``, ``fresnel.F``)."""
+    (``R`` → ``rgba.red``, ``obj.R`` → ``obj.red``, ``ao.A`` → ``ao.alpha``), an unprefixed ``Z``
+    is ``depth.Z``; other channels keep their name (``shadow.L0``, ``fresnel.F``)."""
     layer, _, channel = name.rpartition(".")
     if not layer:
-        return f"rgba.{_NUKE_RGBA[channel]}" if channel in _NUKE_RGBA else f"other.{channel}"
+        if channel in _NUKE_RGBA:
+            return f"rgba.{_NUKE_RGBA[channel]}"
+        return "depth.Z" if channel == "Z" else f"other.{channel}"
     return f"{layer}.{_NUKE_RGBA.get(channel, channel)}"
+
+
+#: layers every Nuke script knows; any other layer of the EXR is declared with add_layer
+_BUILTIN_LAYERS = ("rgba", "depth", "other", "forward", "backward", "mask", "rotopaint_mask", "motion")
+
+
+def custom_layers(channels: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """The EXR's layers Nuke does not know, each with its channels (Nuke-named), file order."""
+    layers: dict[str, list[str]] = {}
+    for c in channels:
+        full = nuke_channel(c)
+        layer = full.split(".", 1)[0]
+        if layer not in _BUILTIN_LAYERS:
+            layers.setdefault(layer, []).append(full)
+    return {k: tuple(v) for k, v in layers.items()}
 
 
 def node_name(text: str) -> str:
@@ -117,17 +134,20 @@ def nuke_script(exr: ExrLayout, *, plate: str | None = None, first: int | None =
                 sequence: str | None = None, light_names: dict[str, str] | None = None) -> str:
     """The .nk text. ``sequence``: the Read's file with a ``%04d`` frame token (default: the EXR
     itself) over ``first``…``last``; ``plate``: the plate file for a second Read;
-    ``light_names``: a node name per shadow channel (``shadow.L0`` → ``Sun``)."""
+    ``light_names``: a node name per shadow channel (``shadow.L0`` → ``Sun``).
+
+    The tree: Read (the frame) → Shuffle2 ``Composite`` (the composite into rgba; a Dot when it
+    already is rgba) and one Shuffle2 ``Shadow_<light>`` per light (its visibility into rgb) →
+    a chain of two-input Merge2 multiplies ``Shadows`` (every light's new shadow as one matte;
+    Merge2's third input is its mask, so the chain never uses more than two)."""
+    fmt = f"\"{exr.width} {exr.height} 0 0 {exr.width} {exr.height} 1 qcusd\""
     lines = ["#! nuke script written by qcusd (Nuke 12.1+: Shuffle2, Merge2)", "version 12.1",
-             f"Root {{", f" inputs 0", f" format \"{exr.width} {exr.height} 0 0 {exr.width} {exr.height} 1 qcusd\"",
-             "}"]
-    read = ["Read {", " inputs 0", f" file {_quote(sequence or exr.path)}",
-            f" format \"{exr.width} {exr.height} 0 0 {exr.width} {exr.height} 1 \""]
+             "Root {", " inputs 0", f" format {fmt}", "}"]
+    lines += [f"add_layer {{{layer} {' '.join(chans)}}}" for layer, chans in custom_layers(exr.channels).items()]
+    read = ["Read {", " inputs 0", f" file {_quote(sequence or exr.path)}", f" format {fmt}"]
     if first is not None and last is not None:
         read += [f" first {first}", f" last {last}", f" origfirst {first}", f" origlast {last}"]
-    read += [" origset true", " raw true", " name QcusdFrame", " xpos 0", " ypos -200", "}",
-             "set QcusdFrame [stack 0]"]
-    lines += read
+    lines += read + [" origset true", " name QcusdFrame", " xpos 0", " ypos -200", "}", "set QcusdFrame [stack 0]"]
     comp = composite_channels(exr.channels)
     if comp is not None:
         if comp[0] == "R":  # already rgba: a Dot stands for the composite branch
@@ -140,13 +160,15 @@ def nuke_script(exr: ExrLayout, *, plate: str | None = None, first: int | None =
     for i, channel in enumerate(lights):
         label = names.get(channel) or channel.split(".", 1)[1]
         src = nuke_channel(channel)
-        lines += [f"push $QcusdFrame"] + _shuffle(f"Shadow_{label}", SHADOW_LAYER,
-                                                  [(src, "rgba.red"), (src, "rgba.green"), (src, "rgba.blue"),
-                                                   ("white", "rgba.alpha")], 150 * (i + 1), 0,
-                                                  _layer_order(exr.channels, SHADOW_LAYER))
-    if len(lights) > 1:  # a light's visibility multiplies the others': one matte of every new shadow
-        lines += ["Merge2 {", f" inputs {len(lights)}", " operation multiply", " name Shadows",
-                  f" xpos {75 * (len(lights) + 1)}", " ypos 100", "}"]
+        lines += ["push $QcusdFrame"] + _shuffle(f"Shadow_{label}", SHADOW_LAYER,
+                                                 [(src, "rgba.red"), (src, "rgba.green"), (src, "rgba.blue"),
+                                                  ("white", "rgba.alpha")], 150 * (i + 1), 0,
+                                                 _layer_order(exr.channels, SHADOW_LAYER))
+        if i > 0:  # the matte so far (below on the stack) times this light's visibility
+            last_merge = i == len(lights) - 1
+            lines += ["Merge2 {", " inputs 2", " operation multiply",
+                      f" name {'Shadows' if last_merge else f'Shadows_{i}'}",
+                      f" xpos {150 * (i + 1)}", f" ypos {100 * i}", "}"]
     if plate:
         lines += ["Read {", " inputs 0", f" file {_quote(plate)}", " name Plate", " xpos -150", " ypos -200", "}"]
     return "\n".join(lines) + "\n"
