@@ -2,13 +2,15 @@
 # Install qcusd and everything it needs on a fresh Debian/Ubuntu machine, into ./.venv.
 #   bash install.sh          the tool
 #   bash install.sh --test   the tool and its test extra (pytest, hypothesis, jinja2)
+#   (both with usd-core, the "usd" extra: see the README's "Using qcusd from a DCC" for hosts)
 # System packages (apt): a libLLVM >= 17 for Dr.Jit's LLVM backend (Debian 12's default LLVM
 # 15 aborts the process, see qcusd/llvm.py) and python3-venv when the interpreter lacks venv.
 set -euo pipefail
 cd "$(dirname "$0")"
 
-extra=""
-[ "${1:-}" = "--test" ] && extra="[test]"
+# usd-core (pxr) is the "usd" extra: a host with its own pxr installs qcusd without it
+extra="[usd]"
+[ "${1:-}" = "--test" ] && extra="[usd,test]"
 PYTHON="${PYTHON:-python3}"
 
 sudo_cmd=""

@@ -16,6 +16,12 @@ and the API raises :class:`~qcusd.exceptions.SchemaRegistryError` with the same 
 qcusd runs as installed — ``pip install .``, or ``pip install -e .`` for development.
 """
 
+try:
+    import pxr  # noqa: F401
+except ImportError as _exc:  # usd-core is the "usd" extra: a host (hython, mayapy) brings its own pxr
+    raise ImportError("qcusd needs OpenUSD's Python bindings (pxr): pip install 'qcusd[usd]', or run it in a "
+                      "host that has them (hython, mayapy; see `qcusd env`)") from _exc
+
 from .exceptions import QcusdError, SchemaRegistryError, SettingsError, ShotError  # noqa: F401
 from .plugin import register_schemas, schemas_dir, warn_if_unregistered  # noqa: F401
 

@@ -58,9 +58,6 @@ RENDER_SETTINGS = ("spp",)
 #: the options :func:`render_batch` takes: the fields of :class:`qcusd.batch.BatchOptions`
 BATCH_OPTIONS = tuple(f.name for f in fields(BatchOptions) if f.name != "out_dir")
 
-ShotSource = "str | os.PathLike | Usd.Stage | Shot"
-
-
 @dataclass(frozen=True)
 class FrameOutput:
     """One rendered frame: every AOV and the composite, named as the EXR names them.
@@ -155,6 +152,8 @@ def _settings(settings: dict) -> dict:
 
 
 def _time_of(shot: Shot, time) -> float:
+    if isinstance(time, Usd.TimeCode):  # a host's current time (usdview's usdviewApi.frame)
+        time = None if time.IsDefault() else time.GetValue()
     if time is None:
         return float(shot.frames[0]) if len(shot.frames) else 1.0
     try:
@@ -171,13 +170,14 @@ def _time_of(shot: Shot, time) -> float:
     return t
 
 
-def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: float | None = None, *,
-                 base_dir: "str | os.PathLike | None" = None, **settings) -> FrameOutput:
+def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: "float | Usd.TimeCode | None" = None, *,
+                 base_dir: "str | os.PathLike | None" = None, **settings: int) -> FrameOutput:
     """Render one frame: every AOV and the composite, in memory (nothing is written).
 
     ``stage``: a ``Usd.Stage`` (saved or in-memory; read now, :func:`open_shot` with
     ``base_dir``), a shot file, or a Shot from :func:`open_shot` (whose static work is kept for
-    the next frame). ``time``: the frame's time code (default: the shot's first frame).
+    the next frame). ``time``: the frame's time code, a number or a ``Usd.TimeCode`` (default,
+    or ``Usd.TimeCode.Default()``: the shot's first frame).
     ``settings``: the render options of ``qcusd render``, checked by the same code —
     ``spp`` (object samples per pixel, 1…, overriding ``qc:render:spp``)."""
     settings = _settings(settings)

@@ -61,6 +61,15 @@ def test_render_frame_returns_the_files_pixels(shot):
     assert frame.time == 1.0
 
 
+def test_a_host_time_code_is_a_time(shot):
+    path, written = shot
+    stage = Usd.Stage.Open(path)
+    assert qcusd.render_frame(stage, Usd.TimeCode(1), spp=SPP).time == 1.0
+    frame = qcusd.render_frame(stage, Usd.TimeCode.Default(), spp=SPP)  # the shot's first frame
+    assert frame.time == 1.0
+    _assert_same_as_file(frame, written)
+
+
 def test_a_path_and_an_open_shot_render_the_same(shot):
     path, written = shot
     s = qcusd.open_shot(path)

@@ -15,7 +15,7 @@ import pytest
 from qcusd.cli import main
 from qcusd.plugin import schemas_dir
 
-from shotkit import make_shot
+from shotkit import REPO, make_shot
 
 # Like every DCC: a stage is opened and a typed prim made (which builds USD's schema registry)
 # before qcusd is imported.
@@ -105,3 +105,23 @@ def test_importing_qcusd_first_needs_nothing(tmp_path):
     run = _run(["-c", STAGE_FIRST.replace("import qcusd\n", "").replace("import sys\n", "import sys\nimport qcusd\n"),
                 path], env=_clean_env())
     assert run.stdout.strip() == "read shot" and "schema registry" not in run.stderr, run.stderr
+
+
+def test_without_pxr_the_import_says_what_to_install():
+    """usd-core is the "usd" extra (a host brings its own pxr): without any pxr, one clear error."""
+    run = _run("import sys; sys.modules['pxr'] = None; import qcusd", env=_clean_env())
+    assert run.returncode == 1
+    assert "ImportError: qcusd needs OpenUSD's Python bindings (pxr): pip install 'qcusd[usd]'" in run.stderr
+
+
+def test_usd_core_is_an_extra_that_install_sh_installs():
+    tomllib = pytest.importorskip("tomllib")  # 3.11+; the packaging facts are the same on 3.10
+
+    with open(os.path.join(REPO, "pyproject.toml"), "rb") as f:
+        project = tomllib.load(f)["project"]
+    assert not [d for d in project["dependencies"] if d.lower().startswith("usd-core")]
+    assert any(d.startswith("usd-core") for d in project["optional-dependencies"]["usd"])
+    assert any(d.startswith("usd-core") for d in project["optional-dependencies"]["test"])
+    assert project["requires-python"] == ">=3.10"
+    script = open(os.path.join(REPO, "install.sh")).read()
+    assert 'extra="[usd]"' in script and 'extra="[usd,test]"' in script
