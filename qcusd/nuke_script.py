@@ -121,7 +121,7 @@ def _shuffle(name: str, layer: str, mapping: list[tuple[str, str]], x: int, y: i
             parts.append(f"{src} -1 -1 {dst} 0 {index}")
         else:
             parts.append(f"{src} 0 {order.index(src)} {dst} 0 {index}")
-    return ["Shuffle2 {", " fromInput1 {{0} B}", f" in1 {_quote(layer)}", " out1 rgba",
+    return ["Shuffle2 {", " fromInput1 {{0} B}", f" in1 {_quote(layer)}", " fromInput2 {{0} B}", " out1 rgba",
             f" mappings \"{len(mapping)} {' '.join(parts)}\"", f" name {node_name(name)}",
             f" xpos {x}", f" ypos {y}", "}"]
 
