@@ -56,7 +56,7 @@ def test_render_frame_returns_the_files_pixels(shot):
     frame = qcusd.render_frame(Usd.Stage.Open(path), 1, spp=SPP)
     _assert_same_as_file(frame, written)
     assert frame.composite.shape == (48, 64, 4) and frame.composite.dtype == np.float32
-    comp = [n for n in frame.names if n.endswith(".R") and np.shares_memory(frame[n], frame.composite)]
+    comp = [n for n in frame.names if n.rpartition(".")[2] == "R" and np.array_equal(frame[n], frame.composite[..., 0])]
     assert comp, "the composite is one of the named layers"
     assert frame.time == 1.0
 

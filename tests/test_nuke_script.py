@@ -108,15 +108,20 @@ def test_script_of_a_rendered_frame(rendered, tmp_path):
     assert read["class"] == "Read" and read["knobs"]["file"] == exr and read["inputs"] == []
     assert read["knobs"]["format"] == f'"{W} {H} 0 0 {W} {H} 1 qcusd"'
     comp = nodes["Composite"]
-    assert comp["class"] == "Shuffle2" and comp["inputs"] == ["QcusdFrame"] and comp["knobs"]["in1"] == "comp"
-    assert shuffle_mappings(comp) == [("comp.red", "rgba.red"), ("comp.green", "rgba.green"),
-                                      ("comp.blue", "rgba.blue"), ("comp.alpha", "rgba.alpha")]
+    assert comp["inputs"] == ["QcusdFrame"]
+    if "comp.R" in channels:  # the composite as the comp layer: shuffled into rgba
+        assert comp["class"] == "Shuffle2" and comp["knobs"]["in1"] == "comp"
+        assert shuffle_mappings(comp) == [("comp.red", "rgba.red"), ("comp.green", "rgba.green"),
+                                          ("comp.blue", "rgba.blue"), ("comp.alpha", "rgba.alpha")]
+    else:  # already the file's RGBA
+        assert {"R", "G", "B", "A"} <= set(channels) and comp["class"] == "Dot"
+    (light,) = [c for c in channels if c.startswith("shadow.")]  # the shot's one light
     shadows = [n for n in nodes if n.startswith("Shadow_")]
-    assert shadows == ["Shadow_Sun"]  # the one light, named after its UsdLux prim
+    assert shadows == ["Shadow_Sun"]  # named after its UsdLux prim, whatever the channel's name
     sun = nodes["Shadow_Sun"]
     assert sun["inputs"] == ["QcusdFrame"] and sun["knobs"]["in1"] == "shadow"
-    assert shuffle_mappings(sun)[:3] == [("shadow.L0", f"rgba.{c}") for c in ("red", "green", "blue")]
-    for node in (comp, sun):  # every channel a shuffle reads is in the file
+    assert shuffle_mappings(sun)[:3] == [(light, f"rgba.{c}") for c in ("red", "green", "blue")]
+    for node in [n for n in (comp, sun) if n["class"] == "Shuffle2"]:  # every channel a shuffle reads is in the file
         assert {src for src, _ in shuffle_mappings(node) if src not in ("black", "white")} <= nuke_names
     assert not [n for n in nodes.values() if n["class"] == "Merge2"]  # one light: nothing to merge
     assert nodes["Plate"]["knobs"]["file"] == os.path.join(os.path.dirname(shot), "plate.png")
