@@ -22,7 +22,8 @@ def test_import_contracts_are_kept(tmp_path):
     shutil.copytree(os.path.join(REPO, "schemas"), tmp_path / "qcusd" / "schemas", ignore=ignore)
     tool = os.path.join(os.path.dirname(sys.executable), "lint-imports")
     env = dict(os.environ, PYTHONPATH=str(tmp_path))
-    proc = subprocess.run([tool, os.path.join(REPO, "pyproject.toml")], cwd=str(tmp_path),
+    # --config: import-linter 2.15 (what pip installs for Python 3.10) takes no positional config file
+    proc = subprocess.run([tool, "--config", os.path.join(REPO, "pyproject.toml")], cwd=str(tmp_path),
                           capture_output=True, text=True, env=env, timeout=300)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-3000:]
