@@ -34,6 +34,11 @@ class RendererParameterError(RenderError, ValueError):
     'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""
 
 
+class AuthoringError(QcusdError):
+    """An authoring command (``qcusd camera``, ``proxy plane``, ``place``) was given input it
+    cannot use: a calibration file, pixel, region or prim (the message names which)."""
+
+
 class SchemaRegistryError(ShotError):
     """USD's schema registry does not know qcusd's schemas in this process (it was built before
     ``import qcusd`` registered them); the message says how to start the host instead."""

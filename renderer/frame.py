@@ -31,8 +31,8 @@ from .bleed_pass import trace_bleed
 from .camera_rays import view_depth_plane
 from .candidates import Candidates
 from .gbuffer_arrays import GBufferArrays
-from .lights import shot_lights
-from .mirror_lights import camera_projection
+from .lights import LightModel, shot_lights
+from .mirror_lights import camera_projection, find_mirrors, mirror_image_spec
 from .object_pass import trace_object
 from .rng import (
     PASS_AO,
@@ -138,9 +138,6 @@ class FrameRenderer:
         self.mirrors = []
         mirror_cfg = None
         if getattr(settings, "mirror_lights", False):
-            from .lights import LightModel
-            from .mirror_lights import find_mirrors, mirror_image_spec
-
             self.mirrors = find_mirrors(gbuffer)
             images = []
             for i, model in enumerate(self.lights.models):
@@ -278,15 +275,16 @@ class FrameRenderer:
         candidates = self.candidates if candidates is None else candidates
         shadow = np.ones((self.lights.count, arrays.height * arrays.width), np.float32)
         pix = np.zeros(0, np.int64)
+        rays = 0
         if self.lights.count and s.shadow_samples > 0 and geo.scene_casters is not None:
             pix, lit = candidates.shadow_pairs(geo.bounds_casters)
             if len(pix):
-                shadow[lit, pix] = self._shadow_kernel.trace(
+                shadow[lit, pix], rays = self._shadow_kernel.trace(
                     geo.scene_casters, s.shadow_samples, stream_key(s.seed, frame_seed, pass_id),
-                    arrays.dr(), pix, lit)
+                    arrays.dr(), pix, lit, adaptive=s.adaptive)
         stats[f"{name}_pixels"] = int(len(np.unique(pix)))
         stats[f"{name}_pairs"] = int(len(pix))
-        self._stat(stats, name, time.perf_counter() - t0, s.shadow_samples * len(pix))
+        self._stat(stats, name, time.perf_counter() - t0, rays)
         return shadow
 
     def _ao(self, geo: FrameGeometry, radius: float, frame_seed: int, stats: dict, arrays=None, candidates=None,
