@@ -37,3 +37,13 @@ class RendererParameterError(RenderError, ValueError):
 class AuthoringError(QcusdError):
     """An authoring command (``qcusd camera``, ``proxy plane``, ``place``) was given input it
     cannot use: a calibration file, pixel, region or prim (the message names which)."""
+
+
+class SchemaRegistryError(ShotError):
+    """USD's schema registry does not know qcusd's schemas in this process (it was built before
+    ``import qcusd`` registered them); the message says how to start the host instead."""
+
+
+class SettingsError(QcusdError, ValueError):
+    """A render or output setting of the Python API or the console tool is unknown or out of its
+    range (its message names it and what is accepted); a ValueError too."""

@@ -5,4 +5,5 @@ function ``(args) -> int``. :data:`COMMANDS` lists them in ``--help`` order; add
 is one module and one entry here.
 """
 
-COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "camera", "proxy", "place", "shadows", "report")
+COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "camera", "proxy", "place", "shadows", "report",
+            "env", "nuke")
