@@ -32,27 +32,97 @@ class ImageInfo:
     format: str  # OIIO's pixel type name, e.g. "uint8", "half", "float"
 
 
-def image_info(path: str) -> ImageInfo:
-    """Header of an image (no pixels read); raises ImageError naming the file."""
-    import OpenImageIO as oiio
+@dataclass(frozen=True)
+class ImageBytes:
+    """An image's encoded bytes held in memory (an asset read through USD's resolver, e.g. from
+    inside a .usdz package) and the name messages give it (the asset's resolved path).
+    ``suffix`` (".png", ".exr") picks OpenImageIO's reader as a file's extension would; "" lets
+    it guess from the bytes."""
 
+    name: str
+    data: bytes
+    suffix: str = ""
+
+
+#: what the readers decode: a file on disk (a command line's image) or an asset's bytes
+ImageSource = str | ImageBytes
+
+
+def _source_name(source: ImageSource) -> str:
+    return source.name if isinstance(source, ImageBytes) else source
+
+
+def check_image_file(path: str) -> None:
+    """ImageError unless ``path`` is a regular file off /proc, /sys and /dev (a FIFO or a kernel
+    file there can block a reader for ever)."""
     if not os.path.isfile(path):
         raise ImageError(f"{path}: no such file" if not os.path.isdir(path) else f"{path}: is a folder (expected an image file)")
     real = os.path.realpath(path)
     if any(real == r or real.startswith(r + os.sep) for r in ("/proc", "/sys", "/dev")):
         raise ImageError(f"{path}: is under {real.split(os.sep)[1] and '/' + real.split(os.sep)[1]} (expected an image "
                          "file on a real filesystem; kernel files there can block a reader for ever)")
-    inp = _open(path)
-    if inp is None:
-        raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
-    try:
-        spec = inp.spec()
-        info = ImageInfo(path, spec.width, spec.height, tuple(spec.channelnames), str(spec.format))
-    finally:
-        inp.close()
-    # an untrusted header may claim gigapixels on a few bytes: refuse before decoding anything
-    check_image_size(path, info.width, info.height, len(info.channels))
-    return info
+
+
+@contextlib.contextmanager
+def _memory_file(data: bytes, suffix: str):
+    """A file name ending in ``suffix`` that OpenImageIO can open and that holds ``data``.
+
+    OpenImageIO's Python bindings have no IOProxy (its C++ in-memory reader), so the bytes go
+    into an anonymous in-memory file (memfd_create: on no disk, gone when closed), reached
+    through a symlink named ``image<suffix>`` in a private temporary folder (mode 0700, under
+    the system's temporary folder, never an output folder): OpenImageIO picks its reader by
+    the extension, as for the file itself (a PNG reader's own refusal of a lying header, not a
+    bare "no format reader"). Where there is no memfd_create, the bytes are written into that
+    private folder instead. The folder is removed when the image is closed."""
+    with tempfile.TemporaryDirectory(prefix="qcusd-image-") as folder:
+        name = os.path.join(folder, "image" + suffix)
+        if not hasattr(os, "memfd_create"):
+            with open(name, "wb") as f:
+                f.write(data)
+            yield name
+            return
+        fd = os.memfd_create("qcusd-image", getattr(os, "MFD_CLOEXEC", 0))
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.symlink(f"/proc/{os.getpid()}/fd/{fd}", name)
+            yield name
+        finally:
+            os.close(fd)
+
+
+@contextlib.contextmanager
+def _opened(source: ImageSource):
+    """An open ImageInput on ``source`` and its header as ImageInfo, the size limits checked
+    from the header (before any pixel is decoded); ImageError naming the file."""
+    import OpenImageIO as oiio
+
+    name = _source_name(source)
+    if isinstance(source, ImageBytes):
+        where = _memory_file(source.data, source.suffix)
+    else:
+        check_image_file(source)
+        where = contextlib.nullcontext(source)
+    with where as path:
+        inp = _open(path)
+        if inp is None:
+            reason = _first_line(oiio.geterror(), "unknown format").replace(path, name)
+            raise ImageError(f"{name}: not a readable image ({reason})")
+        try:
+            spec = inp.spec()
+            info = ImageInfo(name, spec.width, spec.height, tuple(spec.channelnames), str(spec.format))
+            # an untrusted header may claim gigapixels on a few bytes: refuse before decoding anything
+            check_image_size(name, info.width, info.height, len(info.channels))
+            yield inp, info, path
+        finally:
+            inp.close()
+
+
+def image_info(source: ImageSource) -> ImageInfo:
+    """Header of an image (no pixels read); raises ImageError naming the file."""
+    with _opened(source) as (_, info, _):
+        return info
 
 
 def _open(path: str):
@@ -101,30 +171,30 @@ def _stderr_silenced():
                 _silence["saved"] = None
 
 
-def read_image(path: str, *, channels: int | None = None) -> np.ndarray:
-    """Pixels as (H, W, C) float32. Integer images come normalised to [0, 1] (their encoded
-    values, e.g. 8-bit / 255); float images as stored; colour is not premultiplied by alpha.
-    ``channels`` keeps the first N (a one-channel image is repeated when more are asked for)."""
+def _decode(source: ImageSource) -> tuple[ImageInfo, np.ndarray]:
+    """Header and pixels, (H, W, C) float32, from one open of the image."""
     import OpenImageIO as oiio
 
-    info = image_info(path)
-    inp = _open(path)
-    if inp is None:
-        raise ImageError(f"{path}: not a readable image ({_first_line(oiio.geterror(), 'unknown format')})")
-    try:
+    with _opened(source) as (inp, info, path):
         with _stderr_silenced():  # libpng/libjpeg print their own errors; ours is the one line
             pixels = inp.read_image(0, 0, 0, len(info.channels), oiio.FLOAT)
         reason = "" if pixels is not None else (inp.geterror() or oiio.geterror())
-    finally:
-        inp.close()
     if pixels is None:
-        first = _first_line(reason, "truncated or corrupt data")
-        raise ImageError(f"{path}: could not read its pixels ({first}; expected a complete image file)")
-    img = np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, -1)
+        first = _first_line(reason, "truncated or corrupt data").replace(path, info.path)
+        raise ImageError(f"{info.path}: could not read its pixels ({first}; expected a complete image file)")
+    return info, np.asarray(pixels, dtype=np.float32).reshape(info.height, info.width, -1)
+
+
+def read_image(source: ImageSource, *, channels: int | None = None) -> np.ndarray:
+    """Pixels as (H, W, C) float32. Integer images come normalised to [0, 1] (their encoded
+    values, e.g. 8-bit / 255); float images as stored; colour is not premultiplied by alpha.
+    ``channels`` keeps the first N (a one-channel image is repeated when more are asked for).
+    ``source``: a file, or an asset's bytes (:class:`ImageBytes`)."""
+    info, img = _decode(source)
     if channels is not None:
         if img.shape[2] < channels:
             if img.shape[2] != 1:
-                raise ImageError(f"{path}: has {info.channels} channels, expected at least {channels}")
+                raise ImageError(f"{info.path}: has {info.channels} channels, expected at least {channels}")
             img = np.repeat(img[..., :1], channels, axis=2)
         img = img[..., :channels]
     return img
@@ -146,19 +216,17 @@ def find_channel(names: tuple[str, ...], preferred: tuple[str, ...]) -> int:
     return 0
 
 
-def read_channel(path: str, preferred: tuple[str, ...] = ("Z", "Y", "R")) -> np.ndarray:
+def read_channel(source: ImageSource, preferred: tuple[str, ...] = ("Z", "Y", "R")) -> np.ndarray:
     """One channel as (H, W) float32: the first of ``preferred`` present (exact, then as the
     last part of a layered name such as ``depth.Z``), else channel 0."""
-    info = image_info(path)
-    img = read_image(path)
+    info, img = _decode(source)
     return img[..., find_channel(info.channels, preferred)]
 
 
-def read_matte(path: str) -> np.ndarray:
+def read_matte(source: ImageSource) -> np.ndarray:
     """A mask/matte as (H, W) float32: its alpha when the alpha actually varies, otherwise its
     luminance-like first channel (an RGBA PNG with the matte in RGB and opaque alpha is common)."""
-    info = image_info(path)
-    img = read_image(path)
+    info, img = _decode(source)
     if "A" in info.channels:
         alpha = img[..., info.channels.index("A")]
         if np.nanmax(alpha) != np.nanmin(alpha) or img.shape[2] == 1:

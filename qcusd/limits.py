@@ -17,6 +17,8 @@ limit                   default      what it bounds (raise it with)
                                      decimals)
 ``MAX_INDEXED_LIGHTS``  16           lights L0…Ln−1 (a shadow model holds 2^n colours)
 ``MAX_PRIMS``           10^7         prims on the composed stage
+``max_asset_bytes``     16·pixels    bytes of an image asset read into memory (through USD's
+                        + 1 MiB      resolver) before its header is decoded
 ======================  ===========  ==========================================================
 """
 
@@ -76,3 +78,19 @@ def check_image_size(path: str, width: int, height: int, channels: int) -> None:
         raise ImageError(f"{path}: {width}x{height} with {channels} channels decodes to "
                          f"{width * height * channels * 4 / 2**30:.1f} GiB, over the limit of {4 * limit * 4 / 2**30:.0f} "
                          "GiB (raise it with --max-image-pixels)")
+
+
+def max_asset_bytes() -> int:
+    """The most bytes an image asset may hold to be read into memory: an uncompressed float32
+    file at the decoded-size bound (4 channels at the pixel limit, as check_image_size allows),
+    plus 1 MiB for headers and metadata. The bytes are read whole before OpenImageIO sees the
+    header, so this bounds that read (``--max-image-pixels`` raises it with the pixel limit)."""
+    return 16 * max_image_pixels() + (1 << 20)
+
+
+def check_asset_size(name: str, nbytes: int) -> None:
+    """ImageError when an asset is larger than any image within the limits could be."""
+    limit = max_asset_bytes()
+    if nbytes > limit:
+        raise ImageError(f"{name}: {nbytes} bytes, over the limit of {limit} for an image asset "
+                         "(raise it with --max-image-pixels)")

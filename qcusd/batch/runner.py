@@ -90,12 +90,11 @@ def _check_plates(shot, times) -> None:
     if not times or shot.plate is None:
         return
     from ..exceptions import ImageError, ShotError
-    from ..imageio import image_info
 
     where = f"<{shot.plate.prim}>.qc:file"
     try:
         for f in dict.fromkeys(shot.plate.file_at(t) for t in times):
-            image_info(f)
+            shot.plate.header(f)  # through USD's resolver (a packaged plate too)
         shot.plate.pixels(times[0])
     except ImageError as exc:
         raise ShotError(f"{where}: {exc}") from None

@@ -13,6 +13,7 @@ from ..frames import FrameRange
 from ..imageio import image_info, read_matte
 from ..exceptions import ImageError
 from ..problems import Problems
+from .assets import asset_exists, package_escape, read_asset
 
 from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
 
@@ -46,10 +47,17 @@ class ReadContext:
                               "an empty asset path @@ (expected a file, relative to the layer that authors it)")
             return None
         resolved = value.resolvedPath
-        if not resolved or not os.path.isfile(resolved):
+        if not asset_exists(resolved):
             self.problems.add(prim.GetPath(), attr.GetName(),
                               f"cannot resolve @{value.path}@ (expected an existing file, relative to "
                               "the layer that authors it)")
+            return None
+        stack = attr.GetPropertyStack(self.tc if time is None else time)
+        package = package_escape(stack[0].layer, resolved) if stack else None
+        if package is not None:
+            self.problems.add(prim.GetPath(), attr.GetName(),
+                              f"@{value.path}@ resolves to {resolved}, outside the package {package} that "
+                              "authors it (expected an asset packaged with the shot)")
             return None
         return resolved
 
@@ -59,7 +67,8 @@ class ReadContext:
         if path is None:
             return None
         try:
-            info = image_info(path)
+            source = read_asset(path)
+            info = image_info(source)
         except ImageError as exc:
             self.problems.add(prim.GetPath(), attr.GetName(), f"{exc} (expected a {what} image)")
             return None
@@ -69,7 +78,7 @@ class ReadContext:
                               f"(expected the plate's {self.width}x{self.height})")
             return None
         try:
-            matte = read_matte(path)
+            matte = read_matte(source)
         except ImageError as exc:
             self.problems.add(prim.GetPath(), attr.GetName(), f"{exc} (expected a {what} image)")
             return None

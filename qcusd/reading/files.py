@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 
+from .assets import asset_exists, backing_file
 from .plate import Plate
 
 from pxr import Sdf, Usd  # noqa: E402  (after qcusd registers schemas)
@@ -24,7 +25,9 @@ def _asset_values(value) -> list:
 
 def shot_files(stage: Usd.Stage, plate: Plate | None) -> tuple[list[str], list[str]]:
     """(layer identifiers, asset files) a shot depends on: every layer of the stage and every
-    resolved asset-valued attribute (all time samples), plus the plate's per-frame files."""
+    resolved asset-valued attribute (all time samples), plus the plate's per-frame files. An
+    asset inside a package (``shot.usdz[plate.png]``) is listed as its package file, the file
+    whose bytes hold it."""
     layers = sorted(layer.identifier for layer in stage.GetUsedLayers())
     assets: set[str] = set()
     asset_types = (Sdf.ValueTypeNames.Asset, Sdf.ValueTypeNames.AssetArray)
@@ -35,10 +38,10 @@ def shot_files(stage: Usd.Stage, plate: Plate | None) -> tuple[list[str], list[s
             times = [Usd.TimeCode.Default()] + [Usd.TimeCode(t) for t in attr.GetTimeSamples()]
             for tc in times:
                 for v in _asset_values(attr.Get(tc)):
-                    if v.resolvedPath and os.path.isfile(v.resolvedPath):
-                        assets.add(os.path.abspath(v.resolvedPath))
+                    if asset_exists(v.resolvedPath):
+                        assets.add(os.path.abspath(backing_file(v.resolvedPath)))
     if plate is not None:
         for f in [plate.path, *plate.files_by_time.values()]:
-            if f and os.path.isfile(f):
-                assets.add(os.path.abspath(f))
+            if asset_exists(f):
+                assets.add(os.path.abspath(backing_file(f)))
     return layers, sorted(assets)

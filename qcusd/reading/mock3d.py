@@ -13,6 +13,7 @@ from ..exceptions import ImageError
 from ..imageio import DEPTH_CHANNELS, image_info, read_channel, read_image
 from ..proxy import decode_depth, decode_normal_map
 from ..values import ProxySpec
+from .assets import read_asset
 from .context import ReadContext
 
 MAX_DEPTH = 1e10  # a decoded depth beyond this (world units) is no data
@@ -36,14 +37,15 @@ def read_mock3d(ctx: ReadContext, prim, mock, m: np.ndarray) -> ProxySpec | None
             ctx.problems.add(path, map_attr.GetName(), f"not authored (expected a {map_type} map image)")
         return None
     try:
-        info = image_info(map_path)
+        source = read_asset(map_path)  # through USD's resolver, once: header and pixels from these bytes
+        info = image_info(source)
         if (info.width, info.height) != (ctx.width, ctx.height) and ctx.width:
             ctx.problems.add(path, map_attr.GetName(),
                              f"{os.path.basename(map_path)} is {info.width}x{info.height} "
                              f"(expected the plate's {ctx.width}x{ctx.height})")
             return None
         if map_type == qc.MAP_TYPE_DEPTH:
-            raw = read_channel(map_path, DEPTH_CHANNELS)
+            raw = read_channel(source, DEPTH_CHANNELS)
             bad = np.isinf(raw)
             if bad.any():
                 ctx.problems.add(path, map_attr.GetName(),
@@ -65,7 +67,7 @@ def read_mock3d(ctx: ReadContext, prim, mock, m: np.ndarray) -> ProxySpec | None
                                  "+ qc:depthOffset > 0)")
                 return None
         else:
-            rgb = read_image(map_path, channels=3)
+            rgb = read_image(source, channels=3)
             bad = ~np.isfinite(rgb)
             if bad.any():
                 ctx.problems.add(path, map_attr.GetName(),

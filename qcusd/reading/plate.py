@@ -13,8 +13,9 @@ import numpy as np
 
 from .. import schema as qc
 from ..exceptions import ImageError, ShotError
-from ..imageio import image_info, read_image
+from ..imageio import ImageInfo, image_info, read_image
 from ..limits import MAX_FRAMES
+from .assets import asset_exists, read_asset
 from .context import ReadContext
 
 from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
@@ -79,11 +80,20 @@ class Plate:
         and the count when some are NaN or inf (a band of them in an EXR plate)."""
         return read_plate(self.file_at(time))
 
+    def caustic_free_pixels(self) -> np.ndarray | None:
+        """The caustic-free plate (Ch. 17) as (H, W, 3) float32, or None when there is none."""
+        return read_image(read_asset(self.caustic_free_path), channels=3) if self.caustic_free_path else None
+
+    @staticmethod
+    def header(path: str) -> ImageInfo:
+        """The header of one of the plate's files (read through USD's resolver)."""
+        return image_info(read_asset(path))
+
 
 def read_plate(path: str) -> np.ndarray:
     """A plate file as (H, W, 3) float32; ImageError naming the file (and the count of bad
     pixels when some are NaN or inf)."""
-    rgb = read_image(path, channels=3)
+    rgb = read_image(read_asset(path), channels=3)
     bad = int(np.count_nonzero(~np.all(np.isfinite(rgb), axis=-1)))
     if bad:
         raise ImageError(f"{path}: {bad} NaN/inf pixels (expected finite plate colours)")
@@ -124,7 +134,7 @@ def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
             try:
                 for t in wanted:
                     f = Plate.expand_frame(pattern, t)
-                    if os.path.isfile(f):
+                    if asset_exists(f):
                         files[t] = f
                     else:
                         missing.append((t, f))
@@ -147,7 +157,7 @@ def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
     if path is None:
         return None
     try:
-        info = image_info(path)
+        info = Plate.header(path)
     except ImageError as exc:
         ctx.problems.add(prim.GetPath(), attr.GetName(), f"{exc} (expected a readable image)")
         return None
@@ -164,7 +174,7 @@ def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
                               f"as encoded colours in [0, 1] (value / {2 ** bits - 1}), like an 8-bit plate's")
     for t, f in files.items():
         try:
-            fi = image_info(f)
+            fi = Plate.header(f)
         except ImageError as exc:
             ctx.problems.add(prim.GetPath(), attr.GetName(), f"at time {t:g}: {exc}")
             continue
@@ -180,7 +190,7 @@ def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
     if caustic_free is not None:
         attr_name = sch.GetCausticFreeFileAttr().GetName()
         try:
-            cf = image_info(caustic_free)
+            cf = Plate.header(caustic_free)
         except ImageError as exc:
             ctx.problems.add(prim.GetPath(), attr_name, f"{exc} (expected the caustic-free plate image)")
             caustic_free = None

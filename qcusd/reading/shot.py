@@ -17,7 +17,6 @@ import numpy as np
 from .. import schema as qc
 from ..exceptions import RenderError
 from ..frames import FrameRange, frame_label
-from ..imageio import read_image
 from ..limits import MAX_PRIMS
 from ..problems import Problems
 from ..values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderProduct, RenderSettings,
@@ -110,7 +109,7 @@ class Shot(LightViews):
         for m in meshes:
             if not np.all(np.isfinite(m.points)):
                 raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
-        caustic_free = read_image(shot.plate.caustic_free_path, channels=3) if shot.plate.caustic_free_path else None
+        caustic_free = shot.plate.caustic_free_pixels()
         return Frame(float(time), shot.plate, pixels, shot.camera, shot.proxies, shot.lights, shot.shadow_models,
                      shot.materials, meshes, shot.settings, shot.animated, caustic_free)
 

@@ -117,9 +117,8 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     caustic_free, base = None, plate
     if shot.plate.caustic_free_path:
         from qcusd.composite.caustics import apply_caustics
-        from qcusd.imageio import read_image
 
-        caustic_free = read_image(shot.plate.caustic_free_path, channels=3)
+        caustic_free = shot.plate.caustic_free_pixels()  # through USD's resolver
         i = shot.plate.caustic_light_index
         vis = shadow[i] if 0 <= i < shadow.shape[0] else np.ones(shape, np.float32)
         base = result.plate if result is not None else apply_caustics(plate, caustic_free, vis)
