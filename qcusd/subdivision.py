@@ -82,11 +82,23 @@ def catmull_clark(points: np.ndarray, counts: np.ndarray, indices: np.ndarray
     return new_points, np.full(len(quads), 4, np.int64), quads.reshape(-1)
 
 
-def refine(points, counts, indices, levels: int, max_faces: int = 400_000):
-    """``levels`` Catmull–Clark steps, stopping early rather than exceeding ``max_faces``."""
+def child_faces(counts) -> np.ndarray:
+    """The input face of each quad one :func:`catmull_clark` step makes: one quad per corner of
+    each face with ≥ 3 corners, in the input's face order."""
+    counts = np.asarray(counts, dtype=np.int64)
+    keep = counts >= 3
+    return np.repeat(np.nonzero(keep)[0], counts[keep])
+
+
+def refine(points, counts, indices, levels: int, max_faces: int = 400_000, *, with_faces: bool = False):
+    """``levels`` Catmull–Clark steps, stopping early rather than exceeding ``max_faces``.
+    ``with_faces`` also returns, for each output face, the input face it refines (so per-face
+    data such as a GeomSubset's material follows the refinement)."""
+    faces = np.arange(len(counts), dtype=np.int64)
     for _ in range(max(0, int(levels))):
         faces_next = int(np.sum(np.asarray(counts)[np.asarray(counts) >= 3]))  # one quad per corner
         if faces_next > max_faces:
             break
+        faces = faces[child_faces(counts)]
         points, counts, indices = catmull_clark(points, counts, indices)
-    return points, counts, indices
+    return (points, counts, indices, faces) if with_faces else (points, counts, indices)

@@ -50,6 +50,13 @@ def triangulate(counts: np.ndarray, indices: np.ndarray, left_handed: bool = Fal
     return tris.astype(np.int32)
 
 
+def triangle_faces(counts: np.ndarray) -> np.ndarray:
+    """The face (index into faceVertexCounts) of each triangle :func:`triangulate` makes."""
+    counts = np.asarray(counts, dtype=np.int64)
+    keep = counts >= 3
+    return np.repeat(np.nonzero(keep)[0], counts[keep] - 2)
+
+
 def vertex_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Area-weighted smooth vertex normals (zero-area faces contribute nothing)."""
     p = points.astype(np.float64)
@@ -74,13 +81,15 @@ def mesh_triangles(prim: Usd.Prim, time: Usd.TimeCode, *, subdivide: bool = True
     Catmull–Clark too: close to, not equal to, Loop's surface); ``bilinear``/``none`` are used as
     authored.
     """
-    points, faces, _ = mesh_geometry(prim, time, subdivide=subdivide)
+    points, faces, _, _ = mesh_geometry(prim, time, subdivide=subdivide)
     return points, faces
 
 
 def mesh_geometry(prim: Usd.Prim, time: Usd.TimeCode, *, subdivide: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Points, triangles and per-vertex normals (object space; None = compute smooth ones).
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """Points, triangles, per-vertex normals (object space; None = compute smooth ones) and the
+    authored face (index into faceVertexCounts) each triangle comes from, for per-face data
+    such as GeomSubset material bindings.
 
     Authored normals (``normals`` / ``primvars:normals``) are used for polygonal meshes
     (scheme ``none``/``bilinear``): vertex/varying as they are, faceVarying/uniform by giving
@@ -96,19 +105,20 @@ def mesh_geometry(prim: Usd.Prim, time: Usd.TimeCode, *, subdivide: bool = True
     left = mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded
     scheme = mesh.GetSubdivisionSchemeAttr().Get(time)
     if subdivide and scheme in (UsdGeom.Tokens.catmullClark, UsdGeom.Tokens.loop) and len(counts):
-        points, counts, indices = refine(points, counts, indices, SUBDIVISION_LEVELS)
-        return points, triangulate(counts, indices, left), None
+        points, sub_counts, indices, parent = refine(points, counts, indices, SUBDIVISION_LEVELS, with_faces=True)
+        return points, triangulate(sub_counts, indices, left), None, parent[triangle_faces(sub_counts)]
+    tri_face = triangle_faces(counts)
     normals, interp = _authored_normals(mesh, time)
     if normals is not None:
         n_corners = len(indices)
         if interp in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying) and len(normals) == len(points):
-            return points, triangulate(counts, indices, left), normals
+            return points, triangulate(counts, indices, left), normals, tri_face
         if interp in (UsdGeom.Tokens.faceVarying, UsdGeom.Tokens.uniform):
             per_corner = normals if interp == UsdGeom.Tokens.faceVarying else np.repeat(normals, counts, axis=0)
             if len(per_corner) == n_corners:
                 # one vertex per face corner: positions repeat, normals may differ across an edge
-                return points[indices], triangulate(counts, np.arange(n_corners), left), per_corner
-    return points, triangulate(counts, indices, left), None
+                return points[indices], triangulate(counts, np.arange(n_corners), left), per_corner, tri_face
+    return points, triangulate(counts, indices, left), None, tri_face
 
 
 def _authored_normals(mesh: UsdGeom.Mesh, time: Usd.TimeCode):

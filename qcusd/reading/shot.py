@@ -28,7 +28,7 @@ from .frame import Frame
 from .layers import open_stage
 from .lights import LightViews, read_lights
 from .metadata import check_stage_metadata, read_frames, time_code_range
-from .objects import CGObject, read_meshes, read_objects
+from .objects import CGObject, MeshMaterials, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
 from .proxies import read_proxies
 from .settings import product_problems, read_product, read_settings
@@ -57,7 +57,7 @@ class Shot(LightViews):
     frames: FrameRange
     problems: Problems
     stage: Usd.Stage | None = field(default=None, repr=False)
-    material_of_mesh: dict[str, int] = field(default_factory=dict)
+    material_of_mesh: dict[str, MeshMaterials] = field(default_factory=dict)
     #: prims of the camera, proxies and lights whose transform or attributes are time-sampled
     animated: list[str] = field(default_factory=list)
     #: the time code the camera, proxies, lights, shadow models and materials were read at
