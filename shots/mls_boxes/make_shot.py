@@ -38,6 +38,10 @@ SHADOW_T0, SHADOW_T1 = 0.925, 0.975          # relative brightness: ≤ T0 shado
 BALL_RADIUS = 9.0 * SCALE
 BALL_PIXEL = (83 * SCALE, 118 * SCALE)       # where the ball touches the table (plate pixels)
 BALL_TINT = np.array([0.95, 0.52, 0.22])     # M relative to the fully lit table colour: orange
+# World units are plate pixels (the book's parallel projection). The photograph's scale is not
+# recorded: a pixel is taken as about 1 mm (the brown cube, ~155 px wide, as a 10-15 cm toy
+# block). qcusd does not use metersPerUnit; it is declared for USD's validators and for DCCs.
+METERS_PER_UNIT = 0.001
 LAMP_HEIGHT = 110.0 * SCALE
 LAMP_OFFSET = 105.0 * SCALE                  # left/right of the ball, in plate pixels
 LAMP_RADIUS = 14.0 * SCALE
@@ -157,6 +161,7 @@ def write_usd(path, w, h, plate_floor_colour):
         "mls_boxes: a CG ball on a real table with boxes lit by two lamps. Plate derived from the "
         "MLS dataset, Visillect (CC BY-SA 4.0); this shot is CC BY-SA 4.0 too.")
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, METERS_PER_UNIT)
     stage.SetStartTimeCode(1)
     stage.SetEndTimeCode(1)
     root = UsdGeom.Xform.Define(stage, "/Shot")
