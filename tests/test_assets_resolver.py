@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import glob
 import os
 import shutil
 import struct
@@ -153,6 +155,45 @@ def test_usdz_packaged_shot_renders_bit_identical_to_the_unpacked_one(tmp_path):
         assert np.array_equal(sub[name], ref[name], equal_nan=True), name
 
 
+def _leaves(value, where="frame"):
+    """Every array and number inside a frame's plain values (dataclasses, lists, dicts), by where
+    it sits; strings are left out (a packaged asset's path names the package)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            yield from _leaves(getattr(value, f.name), f"{where}.{f.name}")
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            yield from _leaves(v, f"{where}[{i}]")
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            yield from _leaves(v, f"{where}[{k!r}]")
+    elif isinstance(value, (np.ndarray, int, float, bool)) or value is None:
+        yield where, value
+
+
+@pytest.mark.parametrize("shot", sorted(glob.glob(os.path.join(REPO, "shots", "*", "shot.usda"))),
+                         ids=lambda p: os.path.basename(os.path.dirname(p)))
+def test_every_bundled_shot_packaged_reads_the_same_frame(tmp_path, shot):
+    """Each bundled shot packed by UsdUtils.CreateNewUsdzPackage (plates, caustic-free plate,
+    masks, depth EXRs, normal maps, shadow masks, regions and referenced assets inside it) reads
+    without a problem, and its first frame holds the same arrays and numbers, bit for bit, as the
+    unpacked shot's."""
+    usdz = _package(shot, str(tmp_path / "shot.usdz"))
+    packed = read_shot(usdz)
+    assert not [str(p) for p in packed.problems]
+    ref = dict(_leaves(read_shot(shot).frame(1.0)))
+    got = dict(_leaves(packed.frame(1.0)))
+    assert got.keys() == ref.keys()
+    arrays = 0
+    for where, value in ref.items():
+        if isinstance(value, np.ndarray):
+            assert got[where].dtype == value.dtype and np.array_equal(got[where], value, equal_nan=True), where
+            arrays += 1
+        else:
+            assert got[where] == value, where
+    assert arrays >= 5  # the plate, meshes, masks... were compared
+
+
 def test_usdz_time_sampled_plate_reads_each_frame_from_the_package(tmp_path):
     """A plate whose qc:file is time-sampled, packaged: each frame's pixels are its own file's."""
     folder = tmp_path / "seq"
@@ -219,3 +260,26 @@ def test_packaged_asset_that_escapes_its_package_is_refused(tmp_path):
     loose.write_text(text)
     shutil.copy(src / "plate.png", tmp_path / "plate.png")
     assert not read_shot(str(loose)).problems
+
+
+def test_header_is_read_from_the_first_bytes_and_falls_back_to_the_whole_asset(tmp_path, monkeypatch):
+    """A plate sequence's every frame is checked before rendering: the header comes from the
+    asset's first HEADER_BYTES (the same header as OpenImageIO reads from the file), and from the
+    whole asset when those bytes are too few to decode."""
+    from qcusd.reading import assets
+
+    path = str(tmp_path / "noise.exr")
+    rng = np.random.default_rng(5)
+    with OpenEXR.File({"compression": OpenEXR.NO_COMPRESSION, "type": OpenEXR.scanlineimage},
+                      {"RGB": rng.random((300, 400, 3), dtype=np.float32)}) as f:
+        f.write(path)
+    size = os.path.getsize(path)
+    assert size > assets.HEADER_BYTES
+    head = read_asset(path, header_only=True)
+    assert head.data == open(path, "rb").read()[:assets.HEADER_BYTES]
+    truth = image_info(path)  # OpenImageIO on the file itself
+    assert assets.asset_header(path) == truth
+    monkeypatch.setattr(assets, "HEADER_BYTES", 16)  # not even the EXR magic and version
+    with pytest.raises(ImageError):
+        image_info(read_asset(path, header_only=True))
+    assert assets.asset_header(path) == truth

@@ -15,8 +15,12 @@ from __future__ import annotations
 import os
 
 from ..exceptions import ImageError
-from ..imageio import ImageBytes, check_image_file
+from ..imageio import ImageBytes, ImageInfo, check_image_file, image_info
 from ..limits import check_asset_size
+
+#: bytes read for a header alone (:func:`asset_header`): EXR, PNG, JPEG, TIFF and HDR files keep
+#: theirs in the first few KiB, and a plate sequence's every frame is checked before rendering
+HEADER_BYTES = 1 << 18
 
 from pxr import Ar  # noqa: E402  (after qcusd registers schemas)
 
@@ -40,20 +44,31 @@ def asset_exists(resolved: str) -> bool:
     return backing == resolved or bool(Ar.GetResolver().Resolve(resolved))
 
 
-def read_asset(resolved: str) -> ImageBytes:
-    """The asset's bytes, read through USD's resolver; ImageError naming it when its backing file
-    is missing, a folder, a FIFO, under /proc, /sys or /dev, larger than any image within the
-    limits, or unreadable."""
+def read_asset(resolved: str, *, header_only: bool = False) -> ImageBytes:
+    """The asset's bytes, read through USD's resolver (``header_only``: its first
+    :data:`HEADER_BYTES`); ImageError naming it when its backing file is missing, a folder, a
+    FIFO, under /proc, /sys or /dev, larger than any image within the limits, or unreadable."""
     check_image_file(backing_file(resolved))  # before Ar opens it: a FIFO would block fopen
     asset = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(resolved))
     if asset is None:
         raise ImageError(f"{resolved}: USD's resolver cannot open it (expected an image file)")
-    check_asset_size(resolved, int(asset.GetSize()))
-    data = asset.GetBuffer()
+    size = int(asset.GetSize())
+    check_asset_size(resolved, size)
+    data = asset.Read(HEADER_BYTES, 0) if header_only and size > HEADER_BYTES else asset.GetBuffer()
     if data is None:
         raise ImageError(f"{resolved}: USD's resolver could not read it (expected an image file)")
     inner = Ar.SplitPackageRelativePathInner(resolved)[1] if Ar.IsPackageRelativePath(resolved) else resolved
     return ImageBytes(resolved, bytes(data), os.path.splitext(inner)[1])
+
+
+def asset_header(resolved: str) -> ImageInfo:
+    """An image asset's header (size limits checked) from its first :data:`HEADER_BYTES`; from the
+    whole asset when those do not decode (a TIFF may keep its directory at the end), so a bad
+    file's error is the complete file's."""
+    try:
+        return image_info(read_asset(resolved, header_only=True))
+    except ImageError:
+        return image_info(read_asset(resolved))
 
 
 def package_of(layer) -> str | None:

@@ -13,9 +13,9 @@ import numpy as np
 
 from .. import schema as qc
 from ..exceptions import ImageError, ShotError
-from ..imageio import ImageInfo, image_info, read_image
+from ..imageio import ImageInfo, read_image
 from ..limits import MAX_FRAMES
-from .assets import asset_exists, read_asset
+from .assets import asset_exists, asset_header, read_asset
 from .context import ReadContext
 
 from pxr import Usd  # noqa: E402  (after qcusd registers schemas)
@@ -87,7 +87,7 @@ class Plate:
     @staticmethod
     def header(path: str) -> ImageInfo:
         """The header of one of the plate's files (read through USD's resolver)."""
-        return image_info(read_asset(path))
+        return asset_header(path)
 
 
 def read_plate(path: str) -> np.ndarray:
