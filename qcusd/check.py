@@ -36,7 +36,7 @@ def summary_lines(shot: Shot, time: float) -> list[str]:
     if shot.objects and shot.stage is not None:
         try:
             meshes = shot.cg_meshes(time)
-            n_meshes = len(meshes)
+            n_meshes = len({m.path for m in meshes})  # a mesh with per-face materials is one CGMesh per material
             n_tris = sum(len(m.faces) for m in meshes)
             for m in meshes:
                 if not np.all(np.isfinite(m.points)):

@@ -108,6 +108,10 @@ def test_sedan_per_face_materials_are_read_from_its_geomsubsets(tmp_path):
             np.testing.assert_allclose(_sorted_rows(got), _sorted_rows(cents), atol=1e-4)
             checked += 1
     assert checked == 13
+    from qcusd.check import summary_lines
+
+    line = next(x for x in summary_lines(shot, 1.0) if x.startswith("CG objects:"))
+    assert line == "CG objects: 1 (5 meshes, 1359 triangles at 1), materials: 13"  # USD's meshes, not the pieces
 
 
 @pytest.mark.skipif(not os.path.isfile(SEDAN), reason="the usd-wg sedan is in ../shared/data")
