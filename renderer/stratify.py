@@ -61,3 +61,48 @@ def permuted_stratum(k, n: int, offset) -> "mi.UInt32":
 def random_offset(rng: "mi.PCG32", n: int) -> "mi.UInt32":
     """A per-lane random stratum offset in [0, n)."""
     return dr.minimum(mi.UInt32(rng.next_float32() * n), n - 1)
+
+
+#: the side of the coarse grid of an adaptive first batch: its 4×4 = 16 samples, one per coarse cell
+COARSE = 4
+
+
+def nested_order(n: int) -> int:
+    """The first-batch size B of an adaptive run over n samples (0: n cannot be nested).
+
+    n must be a perfect square s² with s divisible by COARSE: the s×s grid is then COARSE×COARSE
+    coarse cells of f×f strata (f = s/COARSE), and :func:`nested_stratum` visits them so that
+    every block of B = COARSE² consecutive samples has one stratum in each coarse cell."""
+    side = math.isqrt(n)
+    if side * side != n or side % COARSE or side == COARSE:
+        return 0
+    return COARSE * COARSE
+
+
+def nested_stratum(j, n: int) -> "mi.UInt32":
+    """The stratum of loop index j (UInt32) in the nested order of :func:`nested_order`:
+    j = B·m + l, coarse cell l = (la, lb), fine offset m = (ma, mb) within it; stratum
+    (lb·f + mb)·s + la·f + ma. A bijection of [0, n), so a full run covers the same strata."""
+    side = math.isqrt(n)
+    f = side // COARSE
+    b = COARSE * COARSE
+    j = mi.UInt32(j)
+    l, m = j % b, j // b
+    ix = (l % COARSE) * f + m % f
+    iy = (l // COARSE) * f + m // f
+    return iy * side + ix
+
+
+def nested_partner(j, n: int, offset) -> "mi.UInt32":
+    """The second pattern's stratum (the light sample of shadow sample j) in the nested order: its
+    coarse cell (a·l + o₁) mod B and fine index (a′·m + o₂) mod (n/B), for j = B·m + l, with
+    a, a′ coprime to B and n/B and the per-pair offset o₁ = offset mod B, o₂ = offset div B. So
+    every batch of B samples covers every coarse cell of the light as well as of the pixel,
+    decorrelated from the pixel's (a bijection of [0, n) too)."""
+    b = COARSE * COARSE
+    fine = n // b
+    j, offset = mi.UInt32(j), mi.UInt32(offset)
+    l, m = j % b, j // b
+    l2 = (l * coprime_multiplier(b) + offset % b) % b
+    m2 = (m * coprime_multiplier(fine) + offset // b) % fine
+    return nested_stratum(m2 * b + l2, n)

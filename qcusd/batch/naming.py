@@ -158,5 +158,8 @@ def frame_info(shot: Shot, time: float, shot_path: str | None = None) -> FrameIn
     as the pipeline rendered it): its camera, the stage's framesPerSecond, the shot file's
     absolute path, the lights' channel names and the qcusd version (:mod:`qcusd.exr_header`)."""
     fps = shot.stage.GetFramesPerSecond() if shot.stage is not None else None
-    return FrameInfo(float(time), shot.camera, float(fps) if fps else None,
-                     os.path.abspath(shot_path or shot.path), light_names(shot), f"qcusd {__version__}")
+    where = shot_path or shot.path
+    # a shot file's absolute path; an in-memory stage's label as it is
+    where = os.path.abspath(where) if os.path.isfile(where) else where
+    return FrameInfo(float(time), shot.camera, float(fps) if fps else None, where, light_names(shot),
+                     f"qcusd {__version__}")
