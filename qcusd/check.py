@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 
+from . import schema as qc
 from .exceptions import QcusdError
 from .light_kinds import light as light_geometry
 from .limits import MAX_FRAMES
@@ -89,11 +90,12 @@ def _note_ambient_reach(shot: Shot, meshes) -> None:
         return
     frac, r, reach = ambient_reach(shot.camera, points, float(shot.settings.ao_radius))
     if frac > AMBIENT_REACH_NOTE:
-        how = "qc:render:aoRadius" if shot.settings.ao_radius > 0 else "the default ambient radius (the object's diameter)"
+        attr = qc.Tokens.qcRenderAoRadius
+        how = attr if shot.settings.ao_radius > 0 else "the default ambient radius (the object's diameter)"
         shot.problems.note(f"{how}, {reach:.4g} units, lets the ambient pass darken up to {frac:.0%} of the frame "
                            f"around an object of radius {r:.4g} (more than {AMBIENT_REACH_NOTE:.0%}); if the plate's "
                            "real contact shadows are tighter (a room's light, not an open sky), set "
-                           f"qc:render:aoRadius on the RenderSettings, e.g. {0.25 * r:.3g} for an object resting on "
+                           f"{attr} on the RenderSettings, e.g. {0.25 * r:.3g} for an object resting on "
                            "its receiver")
 
 

@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from qcusd.exceptions import ShotError
+
 from qcusd.backend import mitsuba
 from qcusd.values import LightSpec
 
@@ -102,7 +104,7 @@ def test_light_spec_errors_name_the_field():
         LightModel(LightSpec("/l", "sphere", index=0))
     with pytest.raises(ValueError, match="axis"):
         LightModel(LightSpec("/l", "sphere", index=0, position=np.zeros(3), cone_angle=30.0))
-    with pytest.raises(ValueError, match="kind"):
+    with pytest.raises(ShotError, match="kind"):  # an unknown kind fails where it is named
         shot_lights([LightSpec("/r", "rect", index=0)])
     lights = shot_lights([LightSpec("/d", "dome", index=0, ground_normal=np.array([0, 0, 2.0])),
                           LightSpec("/s", "distant", index=-1, direction=np.array([0, 0, 1.0]))])
