@@ -12,7 +12,11 @@ Declared once, here, in plain Python (no pxr, no Mitsuba, no NumPy), and read by
 A layer's ``channels`` are written ``layer.channel``; the channel :data:`PER_LIGHT` stands for
 one channel per light, ``L0`` … ``L<n-1>``. Channels are half floats but for those in
 ``full_float`` (float32); ``lossy`` layers may take a lossy compression (DWAA), all others are
-written losslessly. ``source`` says where the output stage finds each group of channels: one
+written losslessly. ``colour`` says which layers hold colour and so are converted to the EXR's
+scene-linear working space by the output stage (:mod:`qcusd.colour`): :data:`PLATE_COLOUR` —
+premultiplied colour points in the plate's colour space — or :data:`LINEAR_LIGHT` — light in the
+plate's scene-linear space; None — data (depth, masks, coverage, normals, ratios), written as
+computed. ``source`` says where the output stage finds each group of channels: one
 path for all of them, or (channels, path) pairs; a path is ``aovs.<field>`` (the renderer's /
 compositor's :class:`qcusd.values.AOVs`), ``result.<field>`` (the pipeline's FrameResult) or
 ``gbuffer.<field>`` (the proxy stage's G-buffer), and ``a or b`` takes b where a is None. An
@@ -44,6 +48,10 @@ SECONDARY_PASS = "renderer: reflection/refraction pass (renderer/secondary_pass.
 BLEED_PASS = "renderer: bleed pass (renderer/bleed_pass.py)"
 COMPOSITOR = "compositor (qcusd/composite/)"
 
+# what a colour layer holds before the output stage converts it to the EXR's working space
+PLATE_COLOUR = "plate colour"  # premultiplied colour points in the plate's colour space
+LINEAR_LIGHT = "linear light"  # light in the plate's scene-linear space (PlateSpaces.light)
+
 
 @dataclass(frozen=True)
 class Layer:
@@ -57,6 +65,7 @@ class Layer:
     doc: str
     full_float: tuple[str, ...] = ()
     lossy: bool = False
+    colour: str | None = None  # PLATE_COLOUR, LINEAR_LIGHT or None (data: never converted)
 
     def sources(self) -> tuple[tuple[tuple[str, ...], str], ...]:
         """(channels, path) for every group of channels, in the layer's channel order."""
@@ -85,32 +94,33 @@ LAYERS: tuple[Layer, ...] = (
     Layer("aoUnder", ("A",), "aovs.ao_under", AO_PASS, WITH_UNDER,
           "the ambient visibility of the proxy under the winner at anti-aliased mask edges"),
     Layer("refl", ("R", "G", "B", "A"), "result.refl", COMPOSITOR + " from the " + SECONDARY_PASS, WHEN_PRESENT,
-          "the CG object seen in real mirrors, premultiplied, plate-encoded (Ch. 7.2, 14)", lossy=True),
+          "the CG object seen in real mirrors, premultiplied (Ch. 7.2, 14)", lossy=True, colour=PLATE_COLOUR),
     Layer("refr", ("R", "G", "B", "A"), "result.refr", COMPOSITOR + " from the " + SECONDARY_PASS, WHEN_PRESENT,
-          "the CG object seen through real glass, premultiplied, plate-encoded (Ch. 7.3, 15)", lossy=True),
+          "the CG object seen through real glass, premultiplied (Ch. 7.3, 15)", lossy=True, colour=PLATE_COLOUR),
     Layer("fresnel", ("F",), "aovs.fresnel", SECONDARY_PASS, WITH_MIRRORS_OR_GLASS,
           "Fresnel / reflectance weight of the mirror or glass receiver (Ch. 7.4)"),
     Layer("thickness", ("C",), "aovs.thickness or gbuffer.thickness", SECONDARY_PASS + ", else " + PROXY, ALWAYS,
           "the glass thickness factor c (0 at silhouettes; Ch. 7.3)"),
     Layer("obj", ("R", "G", "B", "A", "Z"), ((("R", "G", "B", "A"), "result.obj"), (("Z",), "aovs.obj_depth")),
           COMPOSITOR + " (RGBA); " + OBJECT_PASS + " (Z)", ALWAYS,
-          "the shaded CG object, premultiplied, plate-encoded, and its view depth (+inf where none)",
-          full_float=("Z",), lossy=True),
+          "the shaded CG object, premultiplied, and its view depth (+inf where none)",
+          full_float=("Z",), lossy=True, colour=PLATE_COLOUR),
     Layer("objlight", (PER_LIGHT, "a"), (((PER_LIGHT,), "aovs.objlight"), (("a",), "aovs.objlight_a")),
           OBJECT_PASS, ALWAYS,
           "the object's own illumination: t_i per light and a of the hemispherical light (Ch. 8, 12)"),
     Layer("bounce", ("R", "G", "B"), "result.bounce", COMPOSITOR + " (filtered) from the " + OBJECT_PASS, WHEN_PRESENT,
           "light the CG object gathers from the real scene (the re-lit plate, linear E/π, filtered as "
-          "the shading uses it; beyond the book)"),
+          "the shading uses it; beyond the book)", colour=LINEAR_LIGHT),
     Layer("bleed", ("R", "G", "B"), "result.bleed", COMPOSITOR + " from the " + BLEED_PASS, WHEN_PRESENT,
-          "light the CG object adds to the real scene (colour bleeding ρ ⊙ G, linear; beyond the book)"),
+          "light the CG object adds to the real scene (colour bleeding ρ ⊙ G, linear; beyond the book)",
+          colour=LINEAR_LIGHT),
     Layer("P", ("X", "Y", "Z"), "gbuffer.position", PROXY, ALWAYS,
           "world position of the proxy point", full_float=("X", "Y", "Z")),
     Layer("N", ("X", "Y", "Z"), "gbuffer.normal", PROXY, ALWAYS,
           "proxy normal", full_float=("X", "Y", "Z")),
     Layer("comp", ("R", "G", "B", "A"), "result.comp", COMPOSITOR, ALWAYS,
-          "the composite: the plate with the CG object, its shadows and reflections, plate-encoded",
-          lossy=True),
+          "the composite: the plate with the CG object, its shadows and reflections",
+          lossy=True, colour=PLATE_COLOUR),
 )
 
 LAYER: dict[str, Layer] = {layer.name: layer for layer in LAYERS}

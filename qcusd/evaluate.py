@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .colour import exr_colour_space, from_exr
 from .exceptions import ImageError
 from .imageio import read_image
 from .imageops import dilate, erode
@@ -225,9 +226,13 @@ def _load_rgb(path: str, shape=None) -> np.ndarray:
     if path.lower().endswith(".exr"):  # a qcusd EXR: its composite is the comp layer, by name
         from .imageio import read_exr
 
-        chans, _ = read_exr(path)
+        chans, header = read_exr(path)
         if all(f"comp.{c}" in chans for c in "RGB"):
             img = np.stack([chans[f"comp.{c}"] for c in "RGB"], -1).astype(np.float32)
+            # scores are in the plate's values: back from the EXR's scene-linear working space
+            _, plate_space = exr_colour_space(header)
+            if plate_space is not None:
+                img = from_exr(img, header, plate_space)
         else:
             img = read_image(path, channels=3)
     else:

@@ -32,3 +32,9 @@ class RenderError(QcusdError):
 class RendererParameterError(RenderError, ValueError):
     """The renderer was handed a bad parameter (its message names it: ``qc_aov: parameter
     'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""
+
+
+class ColourSpaceError(QcusdError, ValueError):
+    """A colour space, display or view that the OCIO config does not have, or the wrong kind of
+    space (a data space as a plate, an encoded one as the EXR's working space); a ValueError too,
+    for callers of the numpy-style conversions."""

@@ -45,6 +45,9 @@ class FrameResult:
     bleed: np.ndarray | None = None
     #: (H, W, 3) linear light the object gathered from the real scene, filtered as its shading used it
     bounce: np.ndarray | None = None
+    #: the plate's declared colour space (qcusd.colour.plate_spaces): comp, obj, refl and refr are
+    #: in its space, bounce and bleed in its scene-linear one
+    color_space: str = "encoded"
 
 
 def frame_seed(time: float) -> int:
@@ -166,4 +169,4 @@ class ShotContext:
             seconds["rebuild"] = sum(self.static_seconds.values())
         secondary = any(int(p.receives) & (int(Receives.REFLECTION) | int(Receives.REFRACTION)) for p in frame.proxies)
         return FrameResult(time, plate, aovs, result.comp, result.obj, seconds, secondary, result.refl, result.refr,
-                           result.bleed, result.bounce)
+                           result.bleed, result.bounce, frame.plate.color_space)

@@ -366,6 +366,10 @@ class RenderSettings:
     mirror_lights: bool = False
     #: qc:render:bounce: light between the real scene and the object (bounce.RGB, bleed.RGB)
     bounce: bool = True
+    #: qc:render:workingColorSpace: the EXR colour layers' OCIO space (None: linear Rec.709)
+    working_space: str | None = None
+    #: qc:render:previewView: "DISPLAY/VIEW" of the preview (None: the plate's own colour space)
+    preview_view: str | None = None
 
 
 @dataclass(frozen=True)

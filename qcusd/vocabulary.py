@@ -18,7 +18,9 @@ DROPOFF_FORM_EXACT = "exact"
 DROPOFF_FORM_LDR = "ldr"
 DROPOFF_FORMS = (DROPOFF_FORM_EXACT, DROPOFF_FORM_LDR)
 
-#: QcPlate ``qc:colorSpace``
+#: QcPlate ``qc:colorSpace``: an OCIO colour-space name (no allowedTokens), or one of these two
+#: aliases of an sRGB-encoded plate — "encoded" (the algebra on its values as sampled) and
+#: "linear" (decoded to linear Rec.709 first); :func:`qcusd.colour.plate_spaces` maps them
 COLOR_SPACE_ENCODED = "encoded"
 COLOR_SPACE_LINEAR = "linear"
 COLOR_SPACES = (COLOR_SPACE_ENCODED, COLOR_SPACE_LINEAR)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from shotkit import REPO
 
+from qcusd.colour import plate_spaces
 from qcusd.composite.bleed import bleed_light, hidden_colour, receiver_reflectance
 from qcusd.values import Camera, LightSpec, ProxySpec, Receives, RenderSettings, ShadowModelSpec
 
@@ -51,11 +52,10 @@ def test_bleed_light_uses_the_shadow_models_irradiance_of_each_pixels_lit_state(
     np.testing.assert_allclose(out[0, 0], [0.4, 0.2, 0.0], rtol=1e-6)
     np.testing.assert_allclose(out[0, 1], [1.6, 0.4, 0.0], rtol=1e-6)
     np.testing.assert_allclose(out[1], np.broadcast_to([0.4, 0.2, 0.0], (3, 3)), rtol=1e-6)
-    # decode=True: the plate is sRGB-encoded and decoded at the receivers
-    from qcusd.composite import srgb_to_linear
-
-    enc = bleed_light(plate, gb, g, [sun], [model], ground, decode=True)
-    np.testing.assert_allclose(enc[0, 0], srgb_to_linear(np.float32(0.4)) * np.float32([1, 0.5, 0]), rtol=1e-5)
+    # an "encoded" plate: sRGB-encoded, decoded at the receivers (IEC 61966-2-1's
+    # ((0.4 + 0.055) / 1.055) ** 2.4 = 0.132868; OCIO's float32 evaluation is within 1e-4 relative of it)
+    enc = bleed_light(plate, gb, g, [sun], [model], ground, spaces=plate_spaces("encoded"))
+    np.testing.assert_allclose(enc[0, 0], ((0.4 + 0.055) / 1.055) ** 2.4 * np.float32([1, 0.5, 0]), rtol=1e-4)
     # the estimate is averaged over the surface: a lone noisy pixel is spread over its neighbours
     spike = np.zeros((2, 3, 3), np.float32)
     spike[1, 1] = 6.0

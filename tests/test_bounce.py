@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from shotkit import REPO
 
+from qcusd.colour import plate_spaces
 from qcusd.composite.bounce import bounce_color, ground_normal, lit_colors, real_radiance
 from qcusd.values import AOVs, Camera, LightSpec, MaterialSpec, RealRadiance, Receives, RenderSettings, ShadowModelSpec
 
@@ -158,30 +159,30 @@ def test_bounce_color_is_gain_times_the_lit_colour_times_the_gathered_light():
     model = ShadowModelSpec("/SM", [0], colors=np.array([[0.1, 0.1, 0.1], [0.6, 0.4, 0.2]]))
     shadowed = MaterialSpec("/B", model="shadowModel", shadow_model=0, tint=np.array([1.0, 2.0, 0.5]))
     bounce = np.array([[[1.0, 1.0, 1.0], [0.5, 0.5, 0.5], [np.nan, 1, 1]]])
-    out = bounce_color(_aovs([[0, 1, -1]], bounce), [diffuse, shadowed], [model], decode=False)
+    out = bounce_color(_aovs([[0, 1, -1]], bounce), [diffuse, shadowed], [model])
     np.testing.assert_allclose(out[0, 0], [0.4, 0.25, 0.1], rtol=1e-6)
     np.testing.assert_allclose(out[0, 1], [0.3, 0.4, 0.05], rtol=1e-6)
     assert np.all(np.isnan(out[0, 2, :1]))  # NaN propagates (no clamping), 0 × NaN stays NaN
-    # decode=True: the lit colours are the plate's encoded values
-    enc = lit_colors([diffuse], [model], decode=True)
-    from qcusd.composite import srgb_to_linear
-
-    np.testing.assert_allclose(enc[0], srgb_to_linear(np.array([0.8, 0.5, 0.2])), rtol=1e-12)
-    assert bounce_color(_aovs([[0]], None), [diffuse], [], decode=False) is None
+    # an "encoded" plate: the lit colours are its sRGB values, decoded (IEC 61966-2-1:
+    # ((c + 0.055) / 1.055) ** 2.4; OCIO's float32 evaluation is within 1e-4 relative of it)
+    enc = lit_colors([diffuse], [model], spaces=plate_spaces("encoded"))
+    c = np.array([0.8, 0.5, 0.2])
+    np.testing.assert_allclose(enc[0], ((c + 0.055) / 1.055) ** 2.4, rtol=1e-4)
+    assert bounce_color(_aovs([[0]], None), [diffuse], []) is None
 
 
 def test_bounce_color_scalar_and_nd_shapes_and_errors():
     from qcusd.composite import CompositeInputError
 
     m = MaterialSpec("/A", c11=np.array([1.0, 1.0, 1.0]))
-    one = bounce_color(_aovs(np.zeros((1, 1)), np.full((1, 1, 3), 0.25)), [m], [], decode=False)
+    one = bounce_color(_aovs(np.zeros((1, 1)), np.full((1, 1, 3), 0.25)), [m], [])
     assert one.shape == (1, 1, 3) and one.tolist() == [[[0.25, 0.25, 0.25]]]
-    big = bounce_color(_aovs(np.zeros((3, 4)), np.ones((3, 4, 3))), [m], [], decode=False)
+    big = bounce_color(_aovs(np.zeros((3, 4)), np.ones((3, 4, 3))), [m], [])
     assert big.shape == (3, 4, 3)
     with pytest.raises(CompositeInputError, match="bounce must be"):
-        bounce_color(_aovs(np.zeros((3, 4)), np.ones((4, 3, 3))), [m], [], decode=False)
+        bounce_color(_aovs(np.zeros((3, 4)), np.ones((4, 3, 3))), [m], [])
     with pytest.raises(CompositeInputError, match="shadow model 2"):
-        lit_colors([MaterialSpec("/B", model="shadowModel", shadow_model=2)], [], decode=False)
+        lit_colors([MaterialSpec("/B", model="shadowModel", shadow_model=2)], [])
 
 
 def test_filter_bounce_averages_over_the_same_surface_only():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from qcusd.composite.encoding import linear_to_srgb, srgb_to_linear
 from qcusd.composite.frame import composite_frame, over_plate
 from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, Receives, ShadowModelSpec
+from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
 
 TABLE_12_3 = np.array(
     [(46, 37, 67), (99, 129, 222), (195, 71, 97), (204, 123, 214),
@@ -89,13 +89,16 @@ def test_frame_linear():
     plate, k, o, lights, models, materials, proxies = scene()
     shape = k.shape
     res = composite_frame(plate, gbuffer(shape), aovs(shape), lights, models, materials, proxies, color_space="linear")
-    np.testing.assert_allclose(res.comp[..., :3], plate, rtol=1e-6, atol=1e-7)
+    # decoded by OCIO; pixels the algebra leaves as they were are the plate's own values, not
+    # OCIO's float32 round trip (within 3e-5)
+    np.testing.assert_array_equal(res.comp[..., :3], plate)
+    np.testing.assert_array_equal(res.shadowed, plate)
     # Plate and control colours are decoded alike, so the table identity holds in linear too.
     v = np.ones((3,) + shape, np.float32)
     lit = k == 7
     v[0][lit] = 0
     res = composite_frame(plate, gbuffer(shape), aovs(shape, v), lights, models, materials, proxies, color_space="linear")
-    np.testing.assert_allclose(res.comp[lit][:, :3], np.broadcast_to(TABLE_12_3[6], (lit.sum(), 3)), rtol=1e-5)
+    np.testing.assert_allclose(res.comp[lit][:, :3], np.broadcast_to(TABLE_12_3[6], (lit.sum(), 3)), rtol=0, atol=3e-5)
     # A half shadow: the interpolation happens on linear values, then is encoded.
     v[0][lit] = 0.5
     alpha = np.zeros(shape, np.float32)
@@ -103,16 +106,16 @@ def test_frame_linear():
     res = composite_frame(plate, gbuffer(shape), aovs(shape, v, alpha=alpha, t=1.0), lights, models, materials, proxies,
                           color_space="linear")
     half = linear_to_srgb(0.5 * srgb_to_linear(TABLE_12_3[6]) + 0.5 * srgb_to_linear(TABLE_12_3[7]))
-    np.testing.assert_allclose(res.shadowed[lit], np.broadcast_to(half, (lit.sum(), 3)), rtol=1e-5)
+    np.testing.assert_allclose(res.shadowed[lit], np.broadcast_to(half, (lit.sum(), 3)), rtol=0, atol=3e-5)
     encoded = composite_frame(plate, gbuffer(shape), aovs(shape, v), lights, models, materials, proxies)
     assert not np.allclose(encoded.shadowed[lit], res.shadowed[lit], rtol=1e-3)
     obj_lin = srgb_to_linear(np.array((220, 200, 180)) / 255)
     expect = linear_to_srgb(0.5 * obj_lin + 0.5 * srgb_to_linear(plate[0, 0].astype(np.float64)))
-    np.testing.assert_allclose(res.comp[0, 0, :3], expect, rtol=1e-5)
+    np.testing.assert_allclose(res.comp[0, 0, :3], expect, rtol=0, atol=3e-5)
     np.testing.assert_allclose(res.obj[0, 0], np.append(0.5 * np.array((220, 200, 180)) / 255, 0.5), rtol=1e-5)
 
 
 def test_bad_color_space():
     plate, k, o, lights, models, materials, proxies = scene()
     with pytest.raises(ValueError):
-        composite_frame(plate, gbuffer(k.shape), aovs(k.shape), lights, models, materials, proxies, color_space="acescg")
+        composite_frame(plate, gbuffer(k.shape), aovs(k.shape), lights, models, materials, proxies, color_space="not a colour space")

@@ -268,10 +268,10 @@ def test_mls_boxes_new_shadows_only_darken_the_table(tmp_path):
     ch, _ = read_exr(str(tmp_path / "mls_boxes.0001.exr"))
     table = (ch["obj.A"] == 0) & (read_image(os.path.join(folder, "floor_mask.png"))[..., 0] > 0.5)
     # the 2-light model is monotone here: the table only darkens, but for the ball's own light (bleed)
-    from qcusd.composite import linear_to_srgb, srgb_to_linear
+    from qcusd.colour import LINEAR_REC709, SRGB_ENCODED, convert
 
-    bleed = np.stack([ch[f"bleed.{c}"] for c in "RGB"], -1)
-    lit_by_ball = linear_to_srgb(srgb_to_linear(plate) + bleed)
+    bleed = np.stack([ch[f"bleed.{c}"] for c in "RGB"], -1)  # in the EXR's working space, linear Rec.709
+    lit_by_ball = convert(convert(plate, SRGB_ENCODED, LINEAR_REC709) + bleed, LINEAR_REC709, SRGB_ENCODED)
     assert not np.any(comp[table] > lit_by_ball[table] + 1.5 / 255)
     assert not np.any(comp[table & np.all(bleed == 0, axis=-1)] > plate[table & np.all(bleed == 0, axis=-1)] + 1.5 / 255)
     for k in ("shadow.L0", "shadow.L1"):

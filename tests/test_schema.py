@@ -22,7 +22,7 @@ EXPECTED = {
         "qc:causticFreeFile": ("asset", None, None),
         "qc:camera": (REL, None, None),
         "qc:causticLight": (REL, None, None),
-        "qc:colorSpace": ("token", "encoded", ["encoded", "linear"]),
+        "qc:colorSpace": ("token", "encoded", None),  # an OCIO name or an alias: no allowedTokens
     },
     "QcMock3D": {
         "qc:mapType": ("token", "depth", ["depth", "normal"]),
@@ -94,6 +94,8 @@ EXPECTED = {
         "qc:render:spp": ("int", 4, None),
         "qc:render:mirrorLights": ("bool", False, None),
         "qc:render:bounce": ("bool", True, None),
+        "qc:render:workingColorSpace": ("token", None, None),  # an OCIO name; unset = linear Rec.709
+        "qc:render:previewView": ("string", None, None),  # "DISPLAY/VIEW"; unset = the plate's space
     },
 }
 CONCRETE = {"QcPlate": "Typed", "QcMock3D": "Imageable", "QcShadowModel": "Typed"}
@@ -126,7 +128,8 @@ EXPECTED_METHODS = {
                                  "GetIlluminationFormAttr", "GetBounceGainAttr"],
     "QcInsertAPI": ["GetCastsShadowsAttr", "GetReflectedAttr", "GetRefractedAttr"],
     "QcRenderSettingsAPI": ["GetShadowSamplesAttr", "GetAoSamplesAttr", "GetAoRadiusAttr",
-                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr"],
+                            "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr",
+                            "GetWorkingColorSpaceAttr", "GetPreviewViewAttr"],
 }
 ALL_TYPES = list(EXPECTED)
 
@@ -358,8 +361,9 @@ def test_token_constants_match_allowed_tokens():
     assert qc.MAP_TYPES == allowed("QcMock3D", "qc:mapType")
     assert qc.NORMAL_POSITIONS == allowed("QcMock3D", "qc:normalPositions")
     assert (qc.MAP_TYPE_DEPTH, qc.MAP_TYPE_NORMAL) == ("depth", "normal")
-    assert qc.COLOR_SPACES == allowed("QcPlate", "qc:colorSpace")
-    assert (qc.COLOR_SPACE_ENCODED, qc.COLOR_SPACE_LINEAR) == ("encoded", "linear")
+    # qc:colorSpace takes any OCIO colour-space name: no allowedTokens; the two old values are aliases
+    assert not _definition("QcPlate").GetAttributeDefinition("qc:colorSpace").GetMetadata("allowedTokens")
+    assert (qc.COLOR_SPACE_ENCODED, qc.COLOR_SPACE_LINEAR) == qc.COLOR_SPACES == ("encoded", "linear")
     assert qc.RECEIVES == allowed("QcProxyAPI", "qc:proxy:receives")
     assert qc.GLASS_MODELS == allowed("QcProxyAPI", "qc:proxy:glass")
     assert qc.MODELS == allowed("QcBarycentricMaterialAPI", "qc:model")
@@ -442,7 +446,7 @@ def test_tokens_like_usd():
     assert qc.Tokens.QcPlate == "QcPlate" and qc.Tokens.QcProxyAPI == "QcProxyAPI"
     values = {v for k, v in vars(qc.Tokens).items() if not k.startswith("_")}
     assert qc.known_qc_attribute_names() <= values
-    assert set(qc.RECEIVES + qc.MAP_TYPES + qc.COLOR_SPACES + qc.MODELS) <= values
+    assert set(qc.RECEIVES + qc.MAP_TYPES + qc.MODELS) <= values
     assert set(ALL_TYPES) <= values
 
 
@@ -476,13 +480,14 @@ def _sample_values():
         "color3f[]": Vt.Vec3fArray([Gf.Vec3f(0.5, 0.25, 0.125)] * 4),
         "vector3f": Gf.Vec3f(0, 0, 1),
         "point3f": Gf.Vec3f(1.5, -2, 3),
+        "string": "sRGB - Display/Raw",
     }
 
 
 def _value_for(name, type_str, fallback, tokens):
     value = _sample_values()[type_str]
-    if type_str == "token":
-        value = next(t for t in tokens if t != fallback)
+    if type_str == "token":  # a free token (qc:colorSpace, an OCIO name) takes any name
+        value = next(t for t in tokens if t != fallback) if tokens else "ACEScg"
     elif type_str == "token[]":
         value = Vt.TokenArray(["reflection", "refraction"])
     elif type_str == "bool":
@@ -584,7 +589,7 @@ def test_round_trip_usdc(tmp_path):
 def test_schema_objects_read_back_after_round_trip():
     reopened = _reopen_from_text(_build_full_stage())
     plate = qc.Plate.Get(reopened, "/Plate")
-    assert plate and plate.GetColorSpaceAttr().Get() == qc.COLOR_SPACE_LINEAR
+    assert plate and plate.GetColorSpaceAttr().Get() == "ACEScg"
     assert plate.GetFileAttr().Get(2).path == "plate.0002.png"
     assert plate.GetCameraRel().GetTargets() == [Sdf.Path("/Camera")]
     proxy = qc.ProxyAPI.Get(reopened, "/Table")
@@ -617,6 +622,7 @@ def _strategy(type_str, tokens):
         "color3f[]": st.lists(vec3f, max_size=5).map(Vt.Vec3fArray),
         "vector3f": vec3f,
         "point3f": vec3f,
+        "string": st.text(max_size=30),
     }[type_str]
 
 

@@ -21,6 +21,7 @@ import time as _time
 from collections import deque
 from dataclasses import dataclass, replace
 
+from ..colour import OutputColour
 from ..exceptions import QcusdError
 from ..frames import frame_label, parse_frames
 from ..imageio import EXR_COMPRESSIONS, atomic_path
@@ -52,6 +53,10 @@ class BatchOptions:
     chunk: int | None = None  # frames per task (default: from the frame and worker counts)
     progress: bool = True
     allow_absolute_output: bool = False  # product names may resolve outside out_dir
+    # OCIO names of the EXR's working space and the preview's "DISPLAY/VIEW" (None: the shot's
+    # qc:render:workingColorSpace / qc:render:previewView, else linear Rec.709 / the plate's space)
+    working_space: str | None = None
+    preview_view: str | None = None
 
 
 def _check_options(o: BatchOptions) -> None:
@@ -138,15 +143,17 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     if os.path.lexists(summary_path) and not os.path.isfile(summary_path):
         raise OutputError(f"-o {out_dir}: {summary_path} is not a file (expected the batch summary's name free "
                           "or a file)")
+    colour = OutputColour.from_options(opts.working_space or shot.settings.working_space,
+                                       opts.preview_view or shot.settings.preview_view)
     settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
-                "qcusd": __version__}
+                "qcusd": __version__, "colour": [colour.working_space, colour.preview_view]}
     problems = product_problems(shot)
     if problems:
         raise QcusdError(problems[0])
     layers = product_layers(shot)
     check_product_layers(layers)
     job = ShotJob(os.path.abspath(path), shot_hash(shot), settings_hash(settings), opts.spp,
-                  opts.compression, bool(opts.preview), layers=layers)
+                  opts.compression, bool(opts.preview), layers=layers, colour=colour)
 
     def files_of(t):
         return [stems[t] + ".exr"] + ([stems[t] + ".png"] if opts.preview else [])

@@ -31,6 +31,7 @@ import time as _time
 import traceback
 from dataclasses import dataclass, field
 
+from ..colour import OutputColour
 from ..exceptions import QcusdError
 
 _LOCK = threading.Lock()  # one frame at a time per process (Dr.Jit runs its own thread pool)
@@ -49,6 +50,7 @@ class ShotJob:
     preview: bool = True
     threads: int | None = None  # Dr.Jit threads per worker process (None: its default, all cores)
     layers: tuple[str, ...] | None = None  # the RenderProduct's orderedVars (None: every layer)
+    colour: OutputColour | None = None  # the EXR's working space and the preview's view
 
 
 @dataclass
@@ -159,7 +161,8 @@ def render_frame(job: ShotJob, time: float, stem: str) -> dict:
         out_dir, name = os.path.split(stem)
         with _writing(stem, time):
             paths = write_frame(result, ctx.gbuffer, out_dir, name, compression=job.compression,
-                                preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers)
+                                preview=job.preview, metadata={"qcusd:shotHash": job.shot_hash}, layers=job.layers,
+                                colour=job.colour)
             seconds = dict(result.seconds)
             if fresh:
                 seconds["setup"] = t1 - t0

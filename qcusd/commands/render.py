@@ -26,6 +26,12 @@ def register(sub) -> None:
     p.add_argument("--allow-absolute-output", action="store_true",
                    help="let the shot's RenderProduct names resolve outside the output folder (absolute "
                         "paths, '..'); by default a render writes only inside -o")
+    p.add_argument("--working-space", default=None, metavar="NAME",
+                   help="OCIO scene-linear colour space of the EXR's colour layers (default: "
+                        "'Linear Rec.709 (sRGB)'; e.g. ACEScg)")
+    p.add_argument("--preview-view", default=None, metavar="DISPLAY/VIEW",
+                   help="write the preview through this OCIO display and view (default: in the plate's own "
+                        "colour space, e.g. 'sRGB - Display/ACES 2.0 - SDR 100 nits (Rec.709)')")
     p.set_defaults(func=run)
 
 
@@ -36,4 +42,5 @@ def run(args) -> int:
                        compression=args.compression, preview=not args.no_preview, progress=not args.quiet,
                        workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
                        resume=args.resume, retries=args.retries, chunk=args.chunk,
-                       allow_absolute_output=args.allow_absolute_output)
+                       allow_absolute_output=args.allow_absolute_output, working_space=args.working_space,
+                       preview_view=args.preview_view)

@@ -2,9 +2,8 @@
 
 Pure numpy on plain values (:mod:`qcusd.values`); it knows nothing of Mitsuba or USD.
 Colours are homogeneous float32 and nothing is clamped (only the final 8-bit encoding,
-elsewhere, clamps).
+elsewhere, clamps). Colour conversions are OpenColorIO's (:mod:`qcusd.colour`).
 
-* :mod:`.encoding` — sRGB EOTF and its inverse (``qc:colorSpace = "linear"``).
 * :mod:`.shadow_model` — the normalised n-linear model F′ = S(C_1…1)⁻¹F and its ambient pyramid.
 * :mod:`.shadows` — new shadows multiply the plate: ``plate × new / old``.
 * :mod:`.object_shading` — the CG object's Barycentric colour (diffuse bilinear, M·F′).
@@ -17,10 +16,9 @@ elsewhere, clamps).
 from .bleed import bleed_light, hidden_colour
 from .bounce import bounce_color, real_radiance
 from .caustics import apply_caustics, remove_caustics
-from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 from .frame import (COLOR_SPACES, CompositeResult, composite_frame, decode_material, decode_shadow_model,
-                    object_linear, over_plate, relit_plate_linear)
+                    object_linear, over_plate, relit_plate_linear, spaces_of)
 from .object_shading import diffuse_color, object_color, shade_object, shadow_model_color
 from .shadow_model import ShadowModel, ambient_pyramid, evaluate, normalise_shadow_model
 from .shadows import lit_state, shadow_model_map, shadow_plate, shadow_ratio
@@ -39,7 +37,6 @@ __all__ = [
     "decode_shadow_model",
     "diffuse_color",
     "evaluate",
-    "linear_to_srgb",
     "lit_state",
     "hidden_colour",
     "normalise_shadow_model",
@@ -54,5 +51,5 @@ __all__ = [
     "shadow_model_map",
     "shadow_plate",
     "shadow_ratio",
-    "srgb_to_linear",
+    "spaces_of",
 ]

@@ -26,9 +26,9 @@ from numpy.typing import NDArray
 
 from qcusd.values import GBuffer, LightSpec, ProxySpec, Receives, ShadowModelSpec
 
+from qcusd.colour import PlateSpaces
 from qcusd.imageops import dilate, surface_mean
 
-from .encoding import srgb_to_linear
 from .errors import CompositeInputError
 from .shadows import lit_irradiance
 
@@ -50,11 +50,12 @@ def receiver_reflectance(plate_linear: NDArray, irradiance: NDArray) -> NDArray[
 
 def bleed_light(plate_linear: NDArray, gbuffer: GBuffer, gathered: NDArray, lights: Sequence[LightSpec],
                 shadow_models_linear: Sequence[ShadowModelSpec], proxies: Sequence[ProxySpec], *,
-                decode: bool = False) -> NDArray[np.float32]:
+                spaces: PlateSpaces | None = None) -> NDArray[np.float32]:
     """ρ ⊙ G (H, W, 3), linear: the light the object adds to each ambient receiver.
 
-    ``shadow_models_linear``: the shot's shadow models with decoded (linear) colours; ``decode``:
-    the plate is in its sRGB encoding (decoded here, at the receiving pixels only).
+    ``shadow_models_linear``: the shot's shadow models with their colours in linear light;
+    ``spaces``: the plate is in ``spaces.algebra`` (converted to ``spaces.light`` here, at the
+    receiving pixels only by OCIO), None: it is linear light already.
     """
     plate = np.asarray(plate_linear, np.float32)
     g = np.asarray(gathered, np.float32)
@@ -71,7 +72,7 @@ def bleed_light(plate_linear: NDArray, gbuffer: GBuffer, gathered: NDArray, ligh
     where &= np.any(g != 0, axis=-1)
     out = np.zeros(plate.shape, np.float32)
     irradiance = lit_irradiance(gbuffer, lights, shadow_models_linear, proxies, where)
-    p = srgb_to_linear(plate[where]) if decode else plate[where]
+    p = plate[where] if spaces is None else spaces.to_light(plate[where])
     out[where] = receiver_reflectance(p, irradiance[where]) * g[where]
     return out
 

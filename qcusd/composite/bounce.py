@@ -17,8 +17,10 @@ plate's linear values. Two pure functions here, one on each side of that pass:
   photograph exposed for its lit parts; ``qc:bounceGain`` scales it for other exposures (the
   bundled sunlit_box: E/π ≈ 1.15, so gain 1 over-estimates its bounce by ~15 %).
 
-The shaded colour is C(t, a) + gain · ρ ⊙ bounce, added in linear light (in "encoded" shots the
-object colour is decoded, the bounce added and re-encoded: light adds in linear, not in sRGB).
+The shaded colour is C(t, a) + gain · ρ ⊙ bounce, added in linear light: where the algebra runs
+on encoded values (an "encoded" shot) the object colour is converted to the plate's scene-linear
+space by OCIO (:class:`qcusd.colour.PlateSpaces`), the bounce added and converted back — light adds
+in linear, not in sRGB.
 The sky stays ``a``'s: the Barycentric corners already carry its colour as the plate shows it.
 """
 
@@ -31,9 +33,9 @@ from numpy.typing import NDArray
 
 from qcusd.values import AOVs, GBuffer, LightSpec, MaterialSpec, ProxySpec, RealRadiance, Receives, ShadowModelSpec
 
+from qcusd.colour import PlateSpaces
 from qcusd.imageops import surface_mean
 
-from .encoding import linear_to_srgb, srgb_to_linear
 from .errors import CompositeInputError
 
 __all__ = ["GROUND_COSINE", "FILTER_RADIUS", "DEPTH_TOLERANCE", "real_radiance", "ground_normal", "lit_colors",
@@ -105,11 +107,13 @@ def filter_bounce(bounce: NDArray, alpha: NDArray, depth: NDArray, material: NDA
 
 
 def lit_colors(materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
-               *, decode: bool) -> NDArray[np.float64]:
+               *, spaces: PlateSpaces | None = None) -> NDArray[np.float64]:
     """(M, 3) each material's lit colour ρ in linear light: C(1,1), or M ⊙ C_1…1 of its shadow
-    model; ``decode``: the colours are the plate's encoded values (sRGB-decode them)."""
-    dec = (lambda c: np.asarray(srgb_to_linear(np.asarray(c, np.float64)), np.float64)) if decode \
-        else (lambda c: np.asarray(c, np.float64))
+    model; ``spaces``: the colours are in ``spaces.algebra`` (converted to ``spaces.light``),
+    None: they are linear already."""
+    def dec(c):
+        c = np.asarray(c, np.float64)
+        return c if spaces is None else np.asarray(spaces.to_light(c), np.float64)
     out = np.zeros((len(materials), 3))
     for m, material in enumerate(materials):
         if material.model == "shadowModel":
@@ -125,30 +129,31 @@ def lit_colors(materials: Sequence[MaterialSpec], shadow_models: Sequence[Shadow
 
 
 def bounce_color(aovs: AOVs, materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
-                 *, decode: bool) -> NDArray[np.float32] | None:
+                 *, spaces: PlateSpaces | None = None) -> NDArray[np.float32] | None:
     """(H, W, 3) the linear colour the object adds from its gathered light: gain · ρ ⊙ bounce per
     pixel's material (0 where no material), or None when the frame gathered none. ``aovs.bounce``
-    is used as it is (:func:`filter_bounce` it first)."""
+    is used as it is (:func:`filter_bounce` it first); ``spaces`` as for :func:`lit_colors`."""
     if aovs.bounce is None:
         return None
     bounce = np.asarray(aovs.bounce, np.float32)
     mat = np.asarray(aovs.obj_material)
     if bounce.shape != mat.shape + (3,):
         raise CompositeInputError(f"bounce must be (H, W, 3) at obj_material's shape {mat.shape}; got {bounce.shape}")
-    rho = lit_colors(materials, shadow_models, decode=decode)
+    rho = lit_colors(materials, shadow_models, spaces=spaces)
     gain = np.array([float(m.bounce_gain) for m in materials], np.float64)
     scale = np.concatenate([rho * gain[:, None], np.zeros((1, 3))]).astype(np.float32)  # −1 → the zero row
     index = np.where((mat >= 0) & (mat < len(materials)), mat, len(materials))
     return (scale[index] * bounce).astype(np.float32)
 
 
-def add_light(rgb: NDArray, added: NDArray, linear: bool) -> NDArray[np.float32]:
-    """``rgb`` (…, 3, in the working space) plus linear light ``added``, only where something is
-    added: light adds in linear light, so an encoded colour is decoded, added to and re-encoded."""
+def add_light(rgb: NDArray, added: NDArray, spaces: PlateSpaces | None = None) -> NDArray[np.float32]:
+    """``rgb`` (…, 3, in ``spaces.algebra``; None: linear light) plus linear light ``added``, only
+    where something is added: light adds in linear light, so an encoded colour is converted to
+    ``spaces.light``, added to and converted back."""
     lit = np.any(np.asarray(added) != 0, axis=-1)
     out = np.array(rgb, dtype=np.float32)
-    if linear:
+    if spaces is None or spaces.algebra_is_light:
         out[lit] = out[lit] + added[lit]
     else:
-        out[lit] = linear_to_srgb(srgb_to_linear(out[lit]) + added[lit])
+        out[lit] = spaces.from_light(spaces.to_light(out[lit]) + added[lit])
     return out

@@ -50,6 +50,7 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
+from qcusd.colour import PlateSpaces
 from qcusd.algebra import color_point
 from qcusd.algebra.optics import mixing_weight
 from qcusd.values import AOVs, GBuffer, MaterialSpec, ProxySpec, Receives, SecondaryHits, ShadowModelSpec
@@ -132,18 +133,18 @@ def fresnel_mix(c, refl=None, refr=None, f=None):
 
 
 def shade_hits(aovs: AOVs, hits: SecondaryHits, materials: Sequence[MaterialSpec],
-               shadow_models: Sequence[ShadowModelSpec], *, linear: bool = True) -> NDArray[np.float32]:
+               shadow_models: Sequence[ShadowModelSpec], *, spaces: PlateSpaces | None = None) -> NDArray[np.float32]:
     """The object at the secondary hits shaded by its Barycentric material (the functions of
     :mod:`.object_shading`) plus the light it gathers there from the real scene (when the hits
-    carry it, :mod:`.bounce`; ``linear``: the working space is linear, else sRGB-encoded):
+    carry it, :mod:`.bounce`; ``spaces``: the algebra's colour spaces, None: linear light):
     premultiplied (H, W, 4)."""
     view = dataclasses.replace(aovs, obj_alpha=hits.alpha, obj_material=hits.material,
                                objlight=hits.objlight, objlight_a=hits.objlight_a,
                                bounce=getattr(hits, "bounce", None))
     rgb, alpha = object_color(view, materials, shadow_models)
-    added = bounce_color(view, materials, shadow_models, decode=not linear)
+    added = bounce_color(view, materials, shadow_models, spaces=spaces)
     if added is not None:
-        rgb = add_light(rgb, added, linear)
+        rgb = add_light(rgb, added, spaces)
     return color_point(rgb, alpha).astype(np.float32, copy=False)
 
 
@@ -217,17 +218,17 @@ def _background_factor(c: np.ndarray, hits: SecondaryHits | None, gbuffer: GBuff
 
 def apply_reflections(plate: NDArray[np.float32], gbuffer: GBuffer, aovs: AOVs,
                       materials: Sequence[MaterialSpec], shadow_models: Sequence[ShadowModelSpec],
-                      proxies: Sequence[ProxySpec], *, linear: bool = True
+                      proxies: Sequence[ProxySpec], *, spaces: PlateSpaces | None = None
                       ) -> tuple[NDArray[np.float32], np.ndarray | None, np.ndarray | None]:
     """The plate (H, W, 3) with the object's new reflections and refractions mixed in, and the
     shaded refl / refr images (H, W, 4, premultiplied; None where the renderer traced nothing);
-    ``linear``: the working space is linear light (else the plate's sRGB encoding)."""
+    ``spaces``: the algebra's colour spaces (None: linear light)."""
     plate = np.asarray(plate, np.float32)
     refl = refr = None
     if aovs.refl_hits is not None:
-        refl = shade_hits(aovs, aovs.refl_hits, materials, shadow_models, linear=linear)
+        refl = shade_hits(aovs, aovs.refl_hits, materials, shadow_models, spaces=spaces)
     if aovs.refr_hits is not None:
-        refr = shade_hits(aovs, aovs.refr_hits, materials, shadow_models, linear=linear)
+        refr = shade_hits(aovs, aovs.refr_hits, materials, shadow_models, spaces=spaces)
     if refl is None and refr is None:
         return plate, None, None
     for img in (refl, refr):

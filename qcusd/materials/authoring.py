@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from qcusd.colour import plate_spaces
 from qcusd.exceptions import QcusdError
 
 from .diffuse import (
@@ -64,12 +65,14 @@ def run_material(shot_path, *, material, lit, shadow, contact, kernel=5, multipl
     samples = {k: kernel_mean(plate, *xy, kernel) for k, xy in (("lit", lit), ("shadow", shadow),
                                                                   ("contact", contact))}
     # A "linear" shot composites decoded colours (qcusd.composite.frame): derive new materials
-    # on decoded values too and store them re-encoded, like every colour sampled from the plate.
-    linear = shot.plate.color_space == qc.COLOR_SPACE_LINEAR
-    from qcusd.composite import linear_to_srgb, srgb_to_linear
+    # in the algebra's space too and store them in the plate's, like every colour sampled from it.
+    spaces = plate_spaces(shot.plate.color_space)
 
-    dec = (lambda c: np.asarray(srgb_to_linear(np.asarray(c, np.float64)), np.float64)) if linear else np.asarray
-    enc = (lambda c: np.asarray(linear_to_srgb(np.asarray(c, np.float64)), np.float64)) if linear else np.asarray
+    def dec(c):
+        return np.asarray(spaces.to_algebra(np.asarray(c, np.float64)), np.float64)
+
+    def enc(c):
+        return np.asarray(spaces.to_plate(np.asarray(c, np.float64)), np.float64)
     sampled = DiffuseModel.from_samples(dec(samples["lit"]), dec(samples["shadow"]), dec(samples["contact"]))
     model = sampled
     steps = ["sampled (Ch. 9.1: C(1,1) lit, C(0,1) shadow, C(0,0) contact, dummy C(1,0))"]

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import schema as qc
-from ..exceptions import ImageError, ShotError
+from ..colour import plate_spaces
+from ..exceptions import ColourSpaceError, ImageError, ShotError
 from ..imageio import image_info, read_image
 from ..limits import MAX_FRAMES
 from .context import ReadContext
@@ -28,6 +29,7 @@ class Plate:
     path: str
     width: int
     height: int
+    #: as declared: an OCIO colour-space name or "encoded"/"linear" (qcusd.colour.plate_spaces)
     color_space: str = qc.COLOR_SPACE_ENCODED
     caustic_free_path: str | None = None
     files_by_time: dict[float, str] = field(default_factory=dict)
@@ -75,7 +77,7 @@ class Plate:
         return list(dict.fromkeys(self.file_at(t) for t in times))
 
     def pixels(self, time: float) -> np.ndarray:
-        """The plate at ``time`` as (H, W, 3) float32 encoded values; ImageError naming the file
+        """The plate at ``time`` as (H, W, 3) float32 values as stored (in its colour space); ImageError naming the file
         and the count when some are NaN or inf (a band of them in an EXR plate)."""
         return read_plate(self.file_at(time))
 
@@ -88,6 +90,25 @@ def read_plate(path: str) -> np.ndarray:
     if bad:
         raise ImageError(f"{path}: {bad} NaN/inf pixels (expected finite plate colours)")
     return rgb
+
+
+def read_color_space(ctx: ReadContext, prim, sch) -> str:
+    """The plate's declared colour space: USD's ``colorSpace`` metadata on ``qc:file`` wins, else
+    ``qc:colorSpace`` ("encoded" when neither is authored). It must be an OCIO colour space of
+    the config (:mod:`qcusd.colour`) or one of the aliases "encoded"/"linear"; else a problem
+    naming the attribute, and the plate is read as "encoded" so the rest can still be checked."""
+    file_attr = sch.GetFileAttr()
+    if file_attr and file_attr.HasColorSpace():
+        declared, where = str(file_attr.GetColorSpace()), f"{file_attr.GetName()} (colorSpace metadata)"
+    else:
+        declared = str(ctx.value(sch.GetColorSpaceAttr(), qc.COLOR_SPACE_ENCODED))
+        where = sch.GetColorSpaceAttr().GetName()
+    try:
+        plate_spaces(declared)
+    except ColourSpaceError as exc:
+        ctx.problems.add(prim.GetPath(), where, str(exc))
+        return qc.COLOR_SPACE_ENCODED
+    return declared
 
 
 def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
@@ -172,10 +193,7 @@ def read_plate_prim(ctx: ReadContext, prims) -> Plate | None:
             ctx.problems.add(prim.GetPath(), attr.GetName(),
                              f"at time {t:g}: {os.path.basename(f)} is {fi.width}x{fi.height} "
                              f"(expected {info.width}x{info.height} like the first frame)")
-    color_space = str(ctx.value(sch.GetColorSpaceAttr(), qc.COLOR_SPACE_ENCODED))
-    if color_space not in qc.COLOR_SPACES:
-        ctx.problems.add(prim.GetPath(), sch.GetColorSpaceAttr().GetName(),
-                         f"{color_space!r} (expected one of {', '.join(qc.COLOR_SPACES)})")
+    color_space = read_color_space(ctx, prim, sch)
     caustic_free = ctx.asset(sch.GetCausticFreeFileAttr(), prim)
     if caustic_free is not None:
         attr_name = sch.GetCausticFreeFileAttr().GetName()

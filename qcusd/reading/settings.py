@@ -6,6 +6,8 @@ UsdRender.Product that names the outputs (:func:`read_product`), with the target
 from __future__ import annotations
 
 from .. import schema as qc
+from ..colour import parse_display_view, working_space
+from ..exceptions import ColourSpaceError
 from ..values import RenderProduct, RenderSettings
 from .context import ReadContext
 
@@ -26,10 +28,26 @@ def read_settings(ctx: ReadContext, prims) -> RenderSettings:
                 spp=int(ctx.value(api.GetSppAttr(), 4)),
                 mirror_lights=bool(ctx.value(api.GetMirrorLightsAttr(), False)),
                 bounce=bool(ctx.value(api.GetBounceAttr(), True)),
+                working_space=_colour_setting(ctx, prim, api.GetWorkingColorSpaceAttr(), working_space),
+                preview_view=_colour_setting(ctx, prim, api.GetPreviewViewAttr(), parse_display_view),
             )
             # the sample counts' domains (qcusd.domains) were checked with every other value
             return RenderSettings(**values)
     return RenderSettings()
+
+
+def _colour_setting(ctx: ReadContext, prim, attr, check) -> str | None:
+    """An OCIO name setting (unset or empty: None), checked against the config by ``check``; a
+    problem naming the attribute when the config has no such space or view."""
+    value = ctx.value(attr, None)
+    if value is None or not str(value):
+        return None
+    try:
+        check(str(value))
+    except ColourSpaceError as exc:
+        ctx.problems.add(prim.GetPath(), attr.GetName(), str(exc))
+        return None
+    return str(value)
 
 
 def read_product(stage: Usd.Stage) -> RenderProduct | None:

@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from qcusd import aovs
+from qcusd.colour import PlateSpaces, from_exr, plate_spaces
 from qcusd.exceptions import QcusdError
 
 from .consistency import (
@@ -32,11 +33,12 @@ def _frame_time(shot, frame: str) -> float:
     return t
 
 
-def _from_exr(path: str, shape):
-    """The layers the report needs from an EXR qcusd wrote (channel names from the AOV table)."""
+def _from_exr(path: str, shape, spaces: PlateSpaces):
+    """The layers the report needs from an EXR qcusd wrote (channel names from the AOV table), the
+    colour layers brought back from the EXR's working space to the plate's (``spaces.plate``)."""
     from qcusd.imageio import read_exr
 
-    ch, _ = read_exr(path)
+    ch, header = read_exr(path)
     c = aovs.channel
     need = [c("comp", x) for x in "RGB"] + [c("ao", "A")] + [c("obj", x) for x in "RGBA"]
     missing = [n for n in need if n not in ch]
@@ -52,10 +54,16 @@ def _from_exr(path: str, shape):
         n = aovs.light_count(ch, layer)
         return np.stack([ch[c(layer, f"L{i}")] for i in range(n)]) if n else np.zeros((0,) + shape, np.float32)
 
-    comp = np.stack([ch[c("comp", x)] for x in "RGB"], -1)
-    obj = np.stack([ch[c("obj", x)] for x in "RGBA"], -1)
-    extra = _extra_tiles({k: (np.stack([ch[c(k, x)] for x in "RGB"], -1) if c(k, "R") in ch else None)
-                          for k in ("refl", "refr")} | {"fresnel": ch.get(c("fresnel", "F")),
+    comp = from_exr(np.stack([ch[c("comp", x)] for x in "RGB"], -1), header, spaces.plate)
+    obj = from_exr(np.stack([ch[c("obj", x)] for x in "RGBA"], -1), header, spaces.plate, premultiplied=True)
+
+    def secondary(k):  # refl/refr: premultiplied, their alpha may be missing (orderedVars)
+        if c(k, "R") not in ch:
+            return None
+        a = ch.get(c(k, "A"), np.ones(shape, np.float32))
+        return from_exr(np.stack([ch[c(k, x)] for x in "RGB"] + [a], -1), header, spaces.plate, premultiplied=True)
+
+    extra = _extra_tiles({k: secondary(k) for k in ("refl", "refr")} | {"fresnel": ch.get(c("fresnel", "F")),
                                                          "thickness": ch.get(c("thickness", "C"))})
     return (comp, per_light("shadow"), ch[c("ao", "A")], obj, per_light("objlight"),
             ch.get(c("objlight", "a"), np.zeros(shape, np.float32)), extra)
@@ -71,7 +79,6 @@ def _extra_tiles(layers: dict) -> list:
 
 def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: str | None = None,
                spp: int | None = None) -> dict:
-    from qcusd.composite import srgb_to_linear
     from qcusd.imageio import write_png
     from qcusd.shot import open_shot
 
@@ -85,9 +92,10 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
                          "(expected an existing folder)")
     plate = shot.plate.pixels(t)
     shape = plate.shape[:2]
+    spaces = plate_spaces(shot.plate.color_space)
     result = None
     if exr is not None:
-        comp, shadow, ao, obj, objlight, objlight_a, extra = _from_exr(exr, shape)
+        comp, shadow, ao, obj, objlight, objlight_a, extra = _from_exr(exr, shape, spaces)
         source = exr
     else:
         from qcusd.pipeline import ShotContext
@@ -99,8 +107,8 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
         extra = _extra_tiles({"refl": result.refl, "refr": result.refr, "fresnel": a.fresnel,
                               "thickness": a.thickness})
         source = "rendered in-process (qcusd.pipeline.ShotContext)"
-    linear = shot.plate.color_space == "linear"
-    decode = (lambda v: np.asarray(srgb_to_linear(np.asarray(v, np.float64)), np.float64)) if linear else None
+    # the shadow ratios are measured where the algebra runs (decoded for "linear" shots)
+    decode = (lambda v: np.asarray(spaces.to_algebra(np.asarray(v, np.float64)), np.float64)) if spaces.decodes else None
 
     also = _secondary_receivers(shot, exr, result if exr is None else None, shape)
     also |= _under_changes(exr, result, shape)
@@ -126,7 +134,7 @@ def run_report(shot_path: str, frame: str, *, output: str | None = None, exr: st
     ratios = shadow_ratios(comp, base, shadow, ao, obj[..., 3], shot.lights, shot.shadow_models,
                            lambda k: regions[k], decode=decode, shadow_plate=caustic_free)
     mono = object_monotonicity(obj, objlight if objlight.shape[0] else None, objlight_a,
-                               bounce=_bounce(exr, result))
+                               bounce=_bounce(exr, result, spaces))
 
     tiles = [("plate", plate), ("composite", comp)]
     for i in range(shadow.shape[0]):
@@ -210,15 +218,18 @@ def _under_changes(exr, result, shape):
     return m
 
 
-def _bounce(exr, result):
-    """The object's gathered light (H, W, 3), or None when the frame has none."""
+def _bounce(exr, result, spaces: PlateSpaces):
+    """The object's gathered light (H, W, 3, in the plate's scene-linear space), or None when the
+    frame has none."""
     if result is not None:
         return result.bounce
     from qcusd.imageio import read_exr
 
-    chans, _ = read_exr(exr)
+    chans, header = read_exr(exr)
     names = [aovs.channel("bounce", c) for c in aovs.LAYER["bounce"].channels]
-    return np.stack([chans[n] for n in names], -1) if all(n in chans for n in names) else None
+    if not all(n in chans for n in names):
+        return None
+    return from_exr(np.stack([chans[n] for n in names], -1), header, spaces.light)
 
 
 def _bleed_changes(exr, result, shape):

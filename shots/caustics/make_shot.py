@@ -373,7 +373,7 @@ def main(argv=None):
     out = lambda k: os.path.join(args.out, OUT[k])
     os.makedirs(args.out, exist_ok=True)
     from qcusd.backend import mitsuba
-    from qcusd.composite import linear_to_srgb, srgb_to_linear
+    from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
     from qcusd.materials import DiffuseModel, multiply_material
 
     mi = mitsuba()

@@ -266,7 +266,7 @@ def choose_samples(cfg: ShotConfig, buf, plate8, near=None):
 
 def object_material(cfg: ShotConfig, colors):
     """Ch. 9.3 multiplication method (on decoded colours; stored re-encoded), as sunlit_box."""
-    from qcusd.composite import linear_to_srgb, srgb_to_linear
+    from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
 
     cm = cfg.object_albedo / cfg.ground_albedo
     lit, shadow, contact = (srgb_to_linear(np.asarray(colors[k], np.float64))

@@ -138,9 +138,9 @@ def rot_y(deg):
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-# The exact IEC 61966-2-1 curves and the HSV conversions are qcusd's own.
-from qcusd.composite.encoding import linear_to_srgb as srgb_encode  # noqa: E402
-from qcusd.composite.encoding import srgb_to_linear as srgb_decode  # noqa: E402
+# The sRGB curves are OCIO's (qcusd.colour), the HSV conversions qcusd's own.
+from qcusd.colour import linear_to_srgb as srgb_encode  # noqa: E402
+from qcusd.colour import srgb_to_linear as srgb_decode  # noqa: E402
 from qcusd.materials.diffuse import hsv_to_rgb, rgb_to_hsv  # noqa: E402
 from qcusd.usdgeom import new_shot_stage  # noqa: E402
 
@@ -599,7 +599,7 @@ def object_material(colors, ground_albedo):
     C_m (a ratio of linear albedos) happens on the decoded colours; the results are stored
     re-encoded, like every colour sampled from the plate (the compositor decodes them).
     """
-    from qcusd.composite import linear_to_srgb, srgb_to_linear
+    from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
 
     cm = TORUS_ALBEDO / ground_albedo
     lit, shadow, contact = (srgb_to_linear(np.asarray(colors[k], np.float64))
