@@ -80,6 +80,23 @@ def _config(path: str) -> oiio.ColorConfig:
     return cfg
 
 
+@functools.lru_cache(maxsize=1)
+def _oiio_default() -> str:
+    return oiio.ColorConfig.default_colorconfig().configname()
+
+
+def _oiio_options(row: np.ndarray) -> dict:
+    """ImageBufAlgo's keyword options: no ``colorconfig`` — OIIO's shared default config, read
+    once from the same $OCIO, whose processors it caches (45 µs a small conversion) — when that
+    is qcusd's config, else its path (OIIO then reads the config on every call, ~0.2 s: only
+    when $OCIO changed after OIIO first read it); one thread for a few colours."""
+    path = config_path()
+    options = {"nthreads": 1 if row.shape[1] < 65536 else 0}
+    if path != _oiio_default():
+        options["colorconfig"] = path
+    return options
+
+
 def config() -> oiio.ColorConfig:
     """The OCIO config (cached per ``$OCIO`` value); ColourSpaceError when ``$OCIO`` cannot be read."""
     return _config(config_path())
@@ -147,7 +164,7 @@ def convert(rgb: ArrayLike, src: str, dst: str) -> NDArray[np.float32]:
     if source == target or row.shape[1] == 0:
         return row.reshape(shape).copy()
     out = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(row), source, target, unpremult=False,
-                                         colorconfig=config_path())
+                                         **_oiio_options(row))
     if out.has_error:
         raise ColourSpaceError(f"OCIO cannot convert {source!r} to {target!r}: {out.geterror().strip()}")
     return np.asarray(out.get_pixels(oiio.FLOAT), np.float32).reshape(shape)
@@ -203,7 +220,7 @@ def display_view(rgb: ArrayLike, src: str, display: str, view: str) -> NDArray[n
     if row.shape[1] == 0:
         return row.reshape(shape).copy()
     out = oiio.ImageBufAlgo.ociodisplay(oiio.ImageBuf(row), display, view, source, unpremult=False,
-                                        colorconfig=config_path())
+                                        **_oiio_options(row))
     if out.has_error:
         raise ColourSpaceError(f"OCIO cannot show {source!r} on {display!r}/{view!r}: {out.geterror().strip()}")
     return np.asarray(out.get_pixels(oiio.FLOAT), np.float32).reshape(shape)
