@@ -256,6 +256,11 @@ class PlateSpaces:
             return np.asarray(values)
         return convert(values, self.algebra, self.plate)
 
+    def plate_to_light(self, values: ArrayLike) -> NDArray[np.float32]:
+        """Plate values (…, 3) — the file's, or a colour sampled from it — in linear light
+        (``light``), for measurements on light (shadow ratios, luminance)."""
+        return convert(values, self.plate, self.light)
+
     def to_light(self, values: ArrayLike) -> NDArray:
         """Algebra values (…, 3) in linear light."""
         if self.algebra_is_light:
