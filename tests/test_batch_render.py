@@ -65,13 +65,12 @@ def stems(path, out):
 
 def valid(path, out, frames=range(1, FRAMES + 1), opts=None):
     """{frame: None or why not} for the outputs in ``out``."""
-    from qcusd import __version__
+    from qcusd.batch.runner import frame_settings, output_colour
 
     opts = opts or BatchOptions()
     shot = open_shot(path)
     sh = shot_hash(shot)
-    st = settings_hash({"spp": opts.spp, "compression": opts.compression, "preview": opts.preview,
-                        "qcusd": __version__})
+    st = settings_hash(frame_settings(opts, output_colour(opts, shot)))
     result = {}
     for f in frames:
         stem = frame_stem(shot, str(out), float(f))

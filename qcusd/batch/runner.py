@@ -106,9 +106,22 @@ def _check_plates(shot, times) -> None:
         raise ShotError(f"{where}: {exc}") from None
 
 
+def output_colour(opts: BatchOptions, shot) -> OutputColour:
+    """The EXR's working space and the preview's view: the options, else the shot's settings."""
+    return OutputColour.from_options(opts.working_space or shot.settings.working_space,
+                                     opts.preview_view or shot.settings.preview_view)
+
+
+def frame_settings(opts: BatchOptions, colour: OutputColour) -> dict:
+    """What besides the shot decides a frame's outputs (hashed into each frame's sidecar)."""
+    from .. import __version__
+
+    return {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
+            "qcusd": __version__, "colour": [colour.working_space, colour.preview_view]}
+
+
 def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None) -> int:
     """Render a shot's frames; 0 when every frame is complete, 1 when some failed (listed)."""
-    from .. import __version__
     from ..shot import open_shot
 
     opts = opts or BatchOptions()
@@ -143,10 +156,8 @@ def run_batch(path: str, opts: BatchOptions | None = None, *, out=None, err=None
     if os.path.lexists(summary_path) and not os.path.isfile(summary_path):
         raise OutputError(f"-o {out_dir}: {summary_path} is not a file (expected the batch summary's name free "
                           "or a file)")
-    colour = OutputColour.from_options(opts.working_space or shot.settings.working_space,
-                                       opts.preview_view or shot.settings.preview_view)
-    settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
-                "qcusd": __version__, "colour": [colour.working_space, colour.preview_view]}
+    colour = output_colour(opts, shot)
+    settings = frame_settings(opts, colour)
     problems = product_problems(shot)
     if problems:
         raise QcusdError(problems[0])
