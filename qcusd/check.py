@@ -15,12 +15,30 @@ from .limits import MAX_FRAMES
 from .shot import Shot, read_plate, read_shot
 
 
+def _colour_line(shot: Shot) -> str:
+    """The plate's OCIO colour spaces and the EXR's working space, as qcusd render will use them
+    (an invalid name is a problem of its own and is shown with its fallback)."""
+    from .colour import OutputColour, config_path, plate_spaces
+    from .exceptions import ColourSpaceError
+
+    try:
+        spaces = plate_spaces(shot.plate.color_space)
+        out = OutputColour.from_options(shot.settings.working_space, shot.settings.preview_view)
+    except ColourSpaceError as exc:
+        return f"colour: {exc}"
+    algebra = "as sampled" if not spaces.decodes else f"in {spaces.algebra!r}"
+    preview = "the plate's space" if out.preview_view is None else "/".join(out.preview_view)
+    return (f"colour: plate {spaces.plate!r} (algebra {algebra}, light in {spaces.light!r}); EXR colour layers in "
+            f"{out.working_space!r}; preview: {preview} (OCIO config {config_path()})")
+
+
 def summary_lines(shot: Shot, time: float) -> list[str]:
     lines = [f"shot: {shot.path}"]
     if shot.plate:
         p = shot.plate
         seq = f", {len(p.files_by_time)} plate frames" if p.files_by_time else ""
         lines.append(f"plate: {p.path} ({p.width}x{p.height}, {p.color_space}{seq})")
+        lines.append(_colour_line(shot))
     if shot.camera:
         c = shot.camera
         lines.append(f"camera: {c.projection}, fx={c.fx:.2f} fy={c.fy:.2f} cx={c.cx:.2f} cy={c.cy:.2f}")

@@ -177,7 +177,7 @@ def test_an_acescg_exr_plate_renders(tmp_path):
     assert png.shape == (H, W, 3)
 
 
-def test_preview_through_an_ocio_view_and_the_render_setting(tmp_path):
+def test_preview_through_an_ocio_view_and_the_render_setting(tmp_path, capsys):
     shot = make_shot(tmp_path / "s")
     stage = edit(shot)
     from qcusd import schema as qc
@@ -186,6 +186,10 @@ def test_preview_through_an_ocio_view_and_the_render_setting(tmp_path):
     api.CreateWorkingColorSpaceAttr("ACEScg")
     api.CreatePreviewViewAttr("sRGB - Display/ACES 2.0 - SDR 100 nits (Rec.709)")
     stage.GetRootLayer().Save()
+    assert main(["check", shot]) == 0  # the summary says what render will do
+    summary = capsys.readouterr().out
+    assert ("colour: plate 'sRGB Encoded Rec.709 (sRGB)' (algebra as sampled, light in 'Linear Rec.709 (sRGB)'); "
+            "EXR colour layers in 'ACEScg'; preview: sRGB - Display/ACES 2.0 - SDR 100 nits (Rec.709)") in summary
     ch, header, png = render(shot, tmp_path / "a", compression="dwaa")
     assert colour.exr_colour_space(header)[0] == "ACEScg"  # the setting
     parts = header_attrs(tmp_path / "a")  # the lossy beauty part and the lossless data part both say so
