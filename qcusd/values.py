@@ -386,6 +386,8 @@ class RenderSettings:
     working_space: str | None = None
     #: qc:render:previewView: "DISPLAY/VIEW" of the preview (None: the plate's own colour space)
     preview_view: str | None = None
+    #: qc:render:adaptive: a first batch of 16 shadow samples, the rest only where it disagrees
+    adaptive: bool = True
 
 
 @dataclass(frozen=True)

@@ -96,6 +96,7 @@ EXPECTED = {
         "qc:render:bounce": ("bool", True, None),
         "qc:render:workingColorSpace": ("token", None, None),  # an OCIO name; unset = linear Rec.709
         "qc:render:previewView": ("string", None, None),  # "DISPLAY/VIEW"; unset = the plate's space
+        "qc:render:adaptive": ("bool", True, None),
     },
 }
 CONCRETE = {"QcPlate": "Typed", "QcMock3D": "Imageable", "QcShadowModel": "Typed"}
@@ -129,7 +130,8 @@ EXPECTED_METHODS = {
     "QcInsertAPI": ["GetCastsShadowsAttr", "GetReflectedAttr", "GetRefractedAttr"],
     "QcRenderSettingsAPI": ["GetShadowSamplesAttr", "GetAoSamplesAttr", "GetAoRadiusAttr",
                             "GetSeedAttr", "GetSppAttr", "GetMirrorLightsAttr", "GetBounceAttr",
-                            "GetWorkingColorSpaceAttr", "GetPreviewViewAttr"],
+                            "GetWorkingColorSpaceAttr", "GetPreviewViewAttr",
+                            "GetAdaptiveAttr"],
 }
 ALL_TYPES = list(EXPECTED)
 

@@ -30,6 +30,7 @@ def read_settings(ctx: ReadContext, prims) -> RenderSettings:
                 bounce=bool(ctx.value(api.GetBounceAttr(), True)),
                 working_space=_colour_setting(ctx, prim, api.GetWorkingColorSpaceAttr(), working_space),
                 preview_view=_colour_setting(ctx, prim, api.GetPreviewViewAttr(), parse_display_view),
+                adaptive=bool(ctx.value(api.GetAdaptiveAttr(), True)),
             )
             # the sample counts' domains (qcusd.domains) were checked with every other value
             return RenderSettings(**values)
