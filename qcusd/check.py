@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 
+from . import schema as qc
 from .exceptions import QcusdError
 from .light_kinds import light as light_geometry
 from .limits import MAX_FRAMES
@@ -55,7 +56,7 @@ def summary_lines(shot: Shot, time: float) -> list[str]:
     if shot.objects and shot.stage is not None:
         try:
             meshes = shot.cg_meshes(time)
-            n_meshes = len(meshes)
+            n_meshes = len({m.path for m in meshes})  # a mesh with per-face materials is one CGMesh per material
             n_tris = sum(len(m.faces) for m in meshes)
             for m in meshes:
                 if not np.all(np.isfinite(m.points)):
@@ -107,11 +108,12 @@ def _note_ambient_reach(shot: Shot, meshes) -> None:
         return
     frac, r, reach = ambient_reach(shot.camera, points, float(shot.settings.ao_radius))
     if frac > AMBIENT_REACH_NOTE:
-        how = "qc:render:aoRadius" if shot.settings.ao_radius > 0 else "the default ambient radius (the object's diameter)"
+        attr = qc.Tokens.qcRenderAoRadius
+        how = attr if shot.settings.ao_radius > 0 else "the default ambient radius (the object's diameter)"
         shot.problems.note(f"{how}, {reach:.4g} units, lets the ambient pass darken up to {frac:.0%} of the frame "
                            f"around an object of radius {r:.4g} (more than {AMBIENT_REACH_NOTE:.0%}); if the plate's "
                            "real contact shadows are tighter (a room's light, not an open sky), set "
-                           f"qc:render:aoRadius on the RenderSettings, e.g. {0.25 * r:.3g} for an object resting on "
+                           f"{attr} on the RenderSettings, e.g. {0.25 * r:.3g} for an object resting on "
                            "its receiver")
 
 
