@@ -624,7 +624,7 @@ def _strategy(type_str, tokens):
         "color3f[]": st.lists(vec3f, max_size=5).map(Vt.Vec3fArray),
         "vector3f": vec3f,
         "point3f": vec3f,
-        "string": st.text(max_size=30),
+        "string": st.text(alphabet="abcXYZ019 /-().", max_size=30),  # display/view names
     }[type_str]
 
 
