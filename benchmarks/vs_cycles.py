@@ -112,7 +112,7 @@ def _channels(path: str) -> dict:
 
 def cycles_composite(exr: str, plate_encoded: np.ndarray) -> np.ndarray:
     """plate × Shadow Catcher, then Combined (premultiplied) over it; returns encoded RGB."""
-    from qcusd.composite.encoding import linear_to_srgb, srgb_to_linear
+    from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
 
     ch = _channels(exr)
 

@@ -39,7 +39,8 @@ from .exceptions import QcusdError, SettingsError, ShotError
 from .exr_channels import channel_names, written_name
 from .log import fields as log_fields
 from .log import get_logger
-from .output import far_value, frame_layers, write_products
+from .colour import OutputColour
+from .output import far_value, frame_layers, in_working_space, write_products
 from .pipeline import FrameResult, ShotContext
 from .reading import Shot
 from .reading import open_shot as _open_shot
@@ -67,7 +68,8 @@ class FrameOutput:
     ``shadow.Sun``, ``depth.Z`` with the far value where no object is) to (H, W) float32 arrays;
     ``frame["ao.A"]`` is ``frame.layers["ao.A"]``, and ``frame["shadow.L0"]`` (the index name)
     is ``frame["shadow.Sun"]``.
-    ``composite`` is the composite as (H, W, 4) premultiplied RGBA, whatever its layer is called.
+    ``composite`` is the composite as (H, W, 4) premultiplied RGBA, whatever its layer is called, in the
+    EXR's scene-linear working space like its colour layers (:mod:`qcusd.colour`).
     The arrays are the renderer's own: copy before changing them."""
 
     time: float
@@ -176,6 +178,11 @@ def _time_of(shot: Shot, time) -> float:
     return t
 
 
+def _colour(shot: Shot) -> OutputColour:
+    """The shot's EXR working space and preview view (qc:render:workingColorSpace, previewView)."""
+    return OutputColour.from_options(shot.settings.working_space, shot.settings.preview_view)
+
+
 def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: "float | Usd.TimeCode | None" = None, *,
                  base_dir: "str | os.PathLike | None" = None, **settings: int) -> FrameOutput:
     """Render one frame: every AOV and the composite, in memory (nothing is written).
@@ -193,11 +200,13 @@ def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: "float | U
         ShotContext(shot, spp=settings.get("spp"), time=t)
     result = ctx.render(t)
     info = frame_info(ctx.current, t)
-    table = frame_layers(result, ctx.gbuffer, far=far_value(info))
+    # the EXR's layers, colour layers in the shot's scene-linear working space (qcusd.colour)
+    working = in_working_space(result, _colour(shot).working_space)
+    table = frame_layers(working, ctx.gbuffer, far=far_value(info))
     layers = {name: table[key] for name, key in channel_names(list(table), None, info.light_names).items()}
     log.debug("%s: frame %g rendered (%s)", shot.path, t, ", ".join(f"{k} {v:.2f} s" for k, v in result.seconds.items()),
               extra=log_fields(shot=shot.path, frame=t, seconds=result.seconds))
-    return FrameOutput(t, MappingProxyType(layers), result.comp, shot, result, ctx.gbuffer)
+    return FrameOutput(t, MappingProxyType(layers), working.comp, shot, result, ctx.gbuffer)
 
 
 def write_frame(frame: FrameOutput, folder: "str | os.PathLike", name: str | None = None, *,
@@ -232,7 +241,7 @@ def write_frame(frame: FrameOutput, folder: "str | os.PathLike", name: str | Non
         os.makedirs(os.path.dirname(stem), exist_ok=True)
     shot = frame.shot.at(frame.time) if frame.shot.animated else frame.shot
     paths = write_products(frame.result, frame.gbuffer, stems, requests, info=frame_info(shot, frame.time),
-                           compression=compression, preview=preview)
+                           compression=compression, preview=preview, colour=_colour(frame.shot))
     log.info("qcusd: wrote %s", ", ".join(paths), extra=log_fields(frame=frame.time, files=paths))
     return paths
 

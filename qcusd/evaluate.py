@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .aovs import channel, light_count
+from .colour import exr_colour_space, from_exr
 from .exceptions import ImageError
 from .exr_header import index_channels
 from .imageio import read_image
@@ -226,10 +227,15 @@ def _load_rgb(path: str, shape=None) -> np.ndarray:
     if path.lower().endswith(".exr"):  # a qcusd EXR: its composite is the rgba layer (R, G, B), by name
         from .imageio import read_exr
 
-        chans = index_channels(*read_exr(path))  # comp.R of an earlier version → R
+        raw, header = read_exr(path)
+        chans = index_channels(raw, header)  # comp.R of an earlier version → R
         names = [channel("rgba", c) for c in "RGB"]
         if all(n in chans for n in names):
             img = np.stack([chans[n] for n in names], -1).astype(np.float32)
+            # scores are in the plate's values: back from the EXR's scene-linear working space
+            _, plate_space = exr_colour_space(header)
+            if plate_space is not None:
+                img = from_exr(img, header, plate_space)
         else:
             img = read_image(path, channels=3)
     else:

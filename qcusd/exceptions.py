@@ -34,6 +34,12 @@ class RendererParameterError(RenderError, ValueError):
     'spp'…``, ``LightSpec.radius…``); a ValueError too, for callers of the numpy-style API."""
 
 
+class ColourSpaceError(QcusdError, ValueError):
+    """A colour space, display or view that the OCIO config does not have, or the wrong kind of
+    space (a data space as a plate, an encoded one as the EXR's working space); a ValueError too,
+    for callers of the numpy-style conversions."""
+
+
 class AuthoringError(QcusdError):
     """An authoring command (``qcusd camera``, ``proxy plane``, ``place``) was given input it
     cannot use: a calibration file, pixel, region or prim (the message names which)."""

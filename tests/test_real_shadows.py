@@ -15,7 +15,7 @@ from qcusd import schema as qc
 from qcusd.authoring.real_shadows import find_real_shadows
 from qcusd.lit_reference import lit_reference
 from qcusd.cli import main
-from qcusd.composite.encoding import linear_to_srgb, srgb_to_linear
+from qcusd.colour import linear_to_srgb, srgb_to_linear  # OCIO's sRGB curves
 from qcusd.exceptions import AuthoringError, QcusdError
 from qcusd.imageio import read_image, write_png
 

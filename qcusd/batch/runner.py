@@ -21,6 +21,7 @@ import time as _time
 from collections import deque
 from dataclasses import dataclass, replace
 
+from ..colour import OutputColour
 from ..exceptions import QcusdError
 from ..frames import frame_label, parse_frames
 from ..imageio import EXR_COMPRESSIONS, atomic_path
@@ -55,6 +56,10 @@ class BatchOptions:
     chunk: int | None = None  # frames per task (default: from the frame and worker counts)
     progress: bool = True
     allow_absolute_output: bool = False  # product names may resolve outside out_dir
+    # OCIO names of the EXR's working space and the preview's "DISPLAY/VIEW" (None: the shot's
+    # qc:render:workingColorSpace / qc:render:previewView, else linear Rec.709 / the plate's space)
+    working_space: str | None = None
+    preview_view: str | None = None
 
 
 def check_options(o: BatchOptions) -> None:
@@ -104,10 +109,23 @@ def _check_plates(shot, times) -> None:
         raise ShotError(f"{where}: {exc}") from None
 
 
+def output_colour(opts: BatchOptions, shot) -> OutputColour:
+    """The EXR's working space and the preview's view: the options, else the shot's settings."""
+    return OutputColour.from_options(opts.working_space or shot.settings.working_space,
+                                     opts.preview_view or shot.settings.preview_view)
+
+
+def frame_settings(opts: BatchOptions, colour: OutputColour) -> dict:
+    """What besides the shot decides a frame's outputs (hashed into each frame's sidecar)."""
+    from .. import __version__
+
+    return {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
+            "qcusd": __version__, "colour": [colour.working_space, colour.preview_view]}
+
+
 def run_batch(path, opts: BatchOptions | None = None, *, out=None, err=None) -> int:
     """Render a shot's frames; 0 when every frame is complete, 1 when some failed (listed).
     ``path``: the shot's file, or a ``Usd.Stage`` (shipped to the workers flattened)."""
-    from .. import __version__
     from ..shot import open_shot
 
     opts = opts or BatchOptions()
@@ -148,13 +166,13 @@ def run_batch(path, opts: BatchOptions | None = None, *, out=None, err=None) -> 
     if os.path.lexists(summary_path) and not os.path.isfile(summary_path):
         raise OutputError(f"-o {out_dir}: {summary_path} is not a file (expected the batch summary's name free "
                           "or a file)")
-    settings = {"spp": opts.spp, "compression": opts.compression, "preview": bool(opts.preview),
-                "qcusd": __version__}
+    colour = output_colour(opts, shot)
+    settings = frame_settings(opts, colour)
     # one entry per product (None: every channel); no product: the default names, every channel
     requests = tuple(product_requests(p) for p in shot.products) or (None,)
     job_path, flat = job_source(path)
     job = ShotJob(job_path, shot_hash(shot), settings_hash(settings), opts.spp,
-                  opts.compression, bool(opts.preview), requests=requests, flat=flat)
+                  opts.compression, bool(opts.preview), requests=requests, flat=flat, colour=colour)
 
     def files_of(t):
         return [f for stem in (stems[t],) + extra.get(t, ())

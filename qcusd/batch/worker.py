@@ -33,6 +33,7 @@ import time as _time
 import traceback
 from dataclasses import dataclass, field
 
+from ..colour import OutputColour
 from ..exceptions import QcusdError
 from ..log import fields, get_logger
 from ..reading.memory import FlatShot, flatten, open_flat
@@ -59,6 +60,7 @@ class ShotJob:
     #: every RenderProduct's RenderVars (qcusd.exr_channels.VarRequest; None: every channel), one
     #: entry per product, the first written to the frame's stem, the others to ChunkTask.extra
     requests: tuple = (None,)
+    colour: OutputColour | None = None  # the EXR's working space and the preview's view
     flat: FlatShot | None = None  # a host's stage, flattened: opened from this instead of path
 
 
@@ -186,7 +188,7 @@ def render_frame(job: ShotJob, time: float, stem: str, extra: tuple[str, ...] = 
             info = frame_info(ctx.current, time, job.path)
             paths = write_products(result, ctx.gbuffer, (stem,) + tuple(extra), job.requests, info=info,
                                    compression=job.compression, preview=job.preview,
-                                   metadata={"qcusd:shotHash": job.shot_hash})
+                                   metadata={"qcusd:shotHash": job.shot_hash}, colour=job.colour)
             seconds = dict(result.seconds)
             if fresh:
                 seconds["setup"] = t1 - t0

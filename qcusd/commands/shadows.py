@@ -49,7 +49,7 @@ def run(args) -> int:
     from qcusd import schema as qc
     from qcusd.authoring.real_shadows import find_real_shadows
     from qcusd.authoring.surfaces import shot_surfaces
-    from qcusd.composite.encoding import srgb_to_linear
+    from qcusd.colour import plate_spaces
     from qcusd.imageio import write_exr, write_png
     from qcusd.lights.authoring import open_stage
     from qcusd.shot import read_shot
@@ -72,9 +72,8 @@ def run(args) -> int:
         raise AuthoringError(f"{args.shot}: no proxy's shadow model lists <{light.path}> (expected one, whose lit and "
                              "shadow colours tell what its shadow looks like)")
     g = shot_surfaces(shot).gbuffer
-    encoded = shot.plate.color_space == "encoded"
-    rgb = shot.plate.pixels(shot.time)[..., :3].astype(np.float64)
-    rgb = srgb_to_linear(rgb) if encoded else rgb
+    spaces = plate_spaces(shot.plate.color_space)  # ratios of light: the plate in its scene-linear space
+    rgb = spaces.plate_to_light(shot.plate.pixels(shot.time)[..., :3]).astype(np.float64)
     h, w = g.shape
     mask, ratio = np.ones((h, w), np.float32), np.full((h, w), np.nan, np.float32)
     rows, rejected = [], 0
@@ -84,8 +83,7 @@ def run(args) -> int:
         full = (1 << n) - 1
         colors = np.asarray(model.colors, np.float64)
         lit, dark = colors[full], colors[full - (1 << model.light_indices.index(light.index))]
-        if encoded:
-            lit, dark = srgb_to_linear(lit), srgb_to_linear(dark)
+        lit, dark = (spaces.plate_to_light(c).astype(np.float64) for c in (lit, dark))
         labels = np.where(np.isin(g.proxy_id, [i for i, mm in receivers.items() if mm == m]), g.proxy_id, -1)
         found = find_real_shadows(rgb, labels, lit, dark, radius=args.radius, chroma_tolerance=args.chroma_tolerance)
         on = labels >= 0

@@ -107,15 +107,15 @@ def _penumbra(shot, segment, direction, pts3d, pairs, blur_px):
     """The light's angular diameter from the marked edge (qcusd.lights.penumbra), its distance
     the 3-D occluder-to-shadow length of the pair whose shadow is nearest the segment."""
     from qcusd.authoring.surfaces import shot_surfaces
-    from qcusd.composite.encoding import srgb_to_linear
+    from qcusd.colour import LINEAR_REC709, convert, plate_spaces
 
     from .penumbra import angular_diameter, edge_profile
 
     if pts3d is None:
         raise QcusdError("--penumbra: needs every pair on the shot's proxies (their 3-D occluder-to-shadow distance)")
-    rgb = shot.plate.pixels(shot.time).astype(np.float64)
-    if shot.plate.color_space == "encoded":
-        rgb = srgb_to_linear(rgb)
+    # Rec.709 luminance of linear light: the plate from its own colour space to linear Rec.709
+    rgb = convert(shot.plate.pixels(shot.time)[..., :3], plate_spaces(shot.plate.color_space).plate,
+                  LINEAR_REC709).astype(np.float64)
     lum = rgb[..., :3] @ np.array([0.2126, 0.7152, 0.0722])  # Rec.709 luminance (linear light)
     prof = edge_profile(lum, *segment)
     g = shot_surfaces(shot).gbuffer

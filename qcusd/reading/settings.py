@@ -8,6 +8,8 @@ cannot honour (:func:`product_problems`)."""
 from __future__ import annotations
 
 from .. import schema as qc
+from ..colour import parse_display_view, working_space
+from ..exceptions import ColourSpaceError
 from ..values import RenderProduct, RenderSettings, RenderVarSpec
 from .context import ReadContext
 
@@ -28,11 +30,27 @@ def read_settings(ctx: ReadContext, prims) -> RenderSettings:
                 spp=int(ctx.value(api.GetSppAttr(), 4)),
                 mirror_lights=bool(ctx.value(api.GetMirrorLightsAttr(), False)),
                 bounce=bool(ctx.value(api.GetBounceAttr(), True)),
+                working_space=_colour_setting(ctx, prim, api.GetWorkingColorSpaceAttr(), working_space),
+                preview_view=_colour_setting(ctx, prim, api.GetPreviewViewAttr(), parse_display_view),
                 adaptive=bool(ctx.value(api.GetAdaptiveAttr(), True)),
             )
             # the sample counts' domains (qcusd.domains) were checked with every other value
             return RenderSettings(**values)
     return RenderSettings()
+
+
+def _colour_setting(ctx: ReadContext, prim, attr, check) -> str | None:
+    """An OCIO name setting (unset or empty: None), checked against the config by ``check``; a
+    problem naming the attribute when the config has no such space or view."""
+    value = ctx.value(attr, None)
+    if value is None or not str(value):
+        return None
+    try:
+        check(str(value))
+    except ColourSpaceError as exc:
+        ctx.problems.add(prim.GetPath(), attr.GetName(), str(exc))
+        return None
+    return str(value)
 
 
 #: what qcusd writes, for the UsdRender attributes it checks
