@@ -19,6 +19,7 @@ from shotkit import H, W, edit, make_shot
 from qcusd import colour
 from qcusd.cli import main
 from qcusd.colour import LINEAR_REC709, SRGB_ENCODED
+from qcusd.exr_header import index_channels
 from qcusd.imageio import read_exr, read_image
 
 REC709_PRIMARIES = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)
@@ -31,6 +32,8 @@ def render(path, out, *extra, compression="zip"):
     assert code == 0
     (exr,) = [f for f in os.listdir(str(out)) if f.endswith(".exr")]
     ch, header = read_exr(os.path.join(str(out), exr))
+    ch = index_channels(ch, header)  # per-light channels by index (shadow.<light> -> shadow.L0)
+    ch.update({f"comp.{c}": ch[c] for c in "RGBA" if c in ch})  # the composite, unprefixed in the file
     return ch, header, read_image(os.path.join(str(out), exr[:-4] + ".png"))
 
 
@@ -93,7 +96,7 @@ def test_acescg_working_space_converts_colour_layers_only(tmp_path):
     assert not np.allclose(rgb(cg, "comp"), rgb(rec, "comp"), atol=1e-3)
     # the non-colour layers of the table are written as computed
     for name in rec:
-        if name.split(".")[0] in ("shadow", "ao", "objlight", "P", "N", "thickness") or name in ("obj.A", "obj.Z"):
+        if name.split(".")[0] in ("shadow", "ao", "objlight", "P", "N", "thickness", "depth") or name == "obj.A":
             np.testing.assert_array_equal(cg[name], rec[name], err_msg=name)
     assert np.array_equal(png_cg, png_rec)  # the preview does not depend on the working space
 

@@ -14,6 +14,9 @@ from fractions import Fraction
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+
+from qcusd.colour import OutputColour
+from qcusd.output import in_working_space
 from pxr import Gf, Usd, UsdGeom
 
 from qcusd import aovs
@@ -227,7 +230,9 @@ def test_exr_read_back_with_openimageio(tmp_path, compression):
     # the composite is the first part's unprefixed R, G, B, A (Nuke's rgba)
     assert {"R", "G", "B", "A"} <= set(chans0)
     comp = np.stack([px0[..., chans0.index(c)] for c in "RGBA"], -1)
-    np.testing.assert_allclose(comp, result.comp, atol=2e-3 if compression == "dwaa" else 1e-3)
+    # in the EXR's scene-linear working space (qcusd.colour), like every colour layer
+    linear = in_working_space(result, OutputColour.from_options().working_space).comp
+    np.testing.assert_allclose(comp, linear, rtol=2e-3, atol=2e-3 if compression == "dwaa" else 1e-3)  # half floats
     every = {c: (px[..., cs.index(c)], spec) for _, cs, spec, px in parts for c in cs}
     assert not any(c.startswith("comp.") for c in every) and "obj.Z" not in every
     assert {"shadow.Sun", "shadow.Lamp", "objlight.Sun", "objlight.Lamp", "objlight.a"} <= set(every)
