@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Install qcusd and everything it needs on a fresh Debian/Ubuntu machine, into ./.venv.
 #   bash install.sh          the tool
-#   bash install.sh --test   the tool and its test extra (pytest, hypothesis, jinja2)
+#   bash install.sh --test   the tool and its test extra (pytest, hypothesis, jinja2, playwright)
+#                            and Debian's chromium for the studio's browser tests
 # System packages (apt): a libLLVM >= 17 for Dr.Jit's LLVM backend (Debian 12's default LLVM
 # 15 aborts the process, see qcusd/llvm.py) and python3-venv when the interpreter lacks venv.
 set -euo pipefail
@@ -31,6 +32,13 @@ have_llvm() {
 if [ -z "${DRJIT_LIBLLVM_PATH:-}" ] && ! have_llvm; then
   echo "install.sh: installing libllvm19 (Dr.Jit needs LLVM >= 17)"
   apt_install libllvm19 || apt_install libllvm18 || apt_install libllvm17
+fi
+
+# The studio's browser tests drive Debian's Chromium with Playwright (its own browser download
+# is not reachable here); only the test setup needs it.
+if [ -n "$extra" ] && ! command -v chromium >/dev/null 2>&1; then
+  echo "install.sh: installing chromium (browser tests of qcusd studio)"
+  apt_install chromium
 fi
 
 if ! "$PYTHON" -m venv --help >/dev/null 2>&1 || ! "$PYTHON" -c "import ensurepip" >/dev/null 2>&1; then

@@ -42,3 +42,8 @@ class SchemaRegistryError(ShotError):
 class SettingsError(QcusdError, ValueError):
     """A render or output setting of the Python API or the console tool is unknown or out of its
     range (its message names it and what is accepted); a ValueError too."""
+
+
+class StudioError(QcusdError):
+    """Bad input to ``qcusd studio`` or to one of its tools (a request that names a file outside
+    the shot's folder, unknown tool parameters): the message names what was expected."""

@@ -5,4 +5,4 @@ function ``(args) -> int``. :data:`COMMANDS` lists them in ``--help`` order; add
 is one module and one entry here.
 """
 
-COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "report", "env", "nuke")
+COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "report", "env", "nuke", "studio")

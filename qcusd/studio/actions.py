@@ -1,0 +1,282 @@
+"""The studio's tools: each edit goes through the library function behind the ``qcusd``
+command that does the same, and returns that command's line, so what the page did can be
+repeated in a script.
+
+Edits are made in place on the shot file (the library functions write it atomically). Undo
+restores the file's bytes from before the edit: the stack holds one snapshot per edit.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shlex
+from dataclasses import dataclass, field
+
+from ..exceptions import QcusdError, StudioError
+
+
+@dataclass
+class Edit:
+    """One applied edit: what the page shows in its history, and how to take it back."""
+
+    tool: str
+    command: str
+    before: bytes  # the shot file's bytes before the edit
+
+
+@dataclass
+class Session:
+    """The studio's state between requests: the shot, its undo stack, and samples not yet
+    written (a shadow model is written only once all of its 2^n combinations have a colour, as
+    ``qcusd sample`` does)."""
+
+    shot_path: str
+    history: list[Edit] = field(default_factory=list)
+    #: model path -> {combination label: (x, y)} clicked but not yet written
+    pending: dict[str, dict[str, tuple[int, int]]] = field(default_factory=dict)
+    #: model path -> (x, y) of a clicked ambient pixel not yet written
+    pending_ambient: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    @property
+    def folder(self) -> str:
+        return os.path.dirname(os.path.abspath(self.shot_path))
+
+    @property
+    def shot_arg(self) -> str:
+        """The shot as the printed command lines name it (relative to the shot's folder)."""
+        return shlex.quote(os.path.basename(self.shot_path))
+
+    def _read(self) -> bytes:
+        with open(self.shot_path, "rb") as f:
+            return f.read()
+
+    def run(self, tool: str, argv: "list[str] | str", edit) -> dict:
+        """Apply ``edit()`` (which writes the shot through a library function) and record it
+        with its command line ``qcusd <argv…>`` (a string: said as it is); the file is restored
+        if it fails."""
+        before = self._read()
+        try:
+            result = edit()
+        except Exception:
+            if self._read() != before:
+                self._restore(before)
+            raise
+        command = argv if isinstance(argv, str) else \
+            "qcusd " + " ".join(shlex.quote(a) if a != "SHOT" else self.shot_arg for a in argv)
+        if self._read() != before:
+            self.history.append(Edit(tool, command, before))
+        return {"tool": tool, "command": command, "result": result}
+
+    def _restore(self, data: bytes) -> None:
+        from ..imageio import atomic_path
+
+        with atomic_path(self.shot_path) as tmp:
+            with open(tmp, "wb") as f:
+                f.write(data)
+
+    def undo(self) -> dict:
+        if not self.history:
+            raise StudioError("undo: nothing to undo")
+        edit = self.history.pop()
+        self._restore(edit.before)
+        return {"undone": edit.tool, "command": edit.command}
+
+
+def _xy(value, what: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise StudioError(f"{what}: expected [x, y] pixel coordinates") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise StudioError(f"{what}: expected finite pixel coordinates")
+    return x, y
+
+
+def _name(value, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise StudioError(f"{what}: expected a prim name or path")
+    return value
+
+
+# ------------------------------------------------------------------------------------------
+# sample: the shadow model's 2^n colours and the ambient pixel (qcusd sample)
+# ------------------------------------------------------------------------------------------
+
+
+def sample(session: Session, params: dict) -> dict:
+    """Click a pixel for one combination (or the ambient colour) of a shadow model. Written
+    with ``qcusd sample``'s code as soon as the model is complete; until then held here."""
+    from .. import sample as sampling
+
+    model = _name(params.get("model"), "model")
+    x, y = (int(round(v)) for v in _xy(params.get("xy"), "xy"))
+    combo = params.get("combo")
+    pend = session.pending.setdefault(model, {})
+    if combo == "ambient":
+        session.pending_ambient[model] = (x, y)
+    else:
+        if not isinstance(combo, str) or not combo or any(c not in "01" for c in combo):
+            raise StudioError(f"combo {combo!r}: expected L0…Ln-1 as 0/1 characters, or 'ambient'")
+        pend[combo] = (x, y)
+    combos = [f"{c}:{px},{py}" for c, (px, py) in sorted(pend.items())]
+    ambient = [f"{px},{py}" for px, py in [session.pending_ambient[model]]] if model in session.pending_ambient else []
+    argv = ["sample", "SHOT", "--model", model]
+    for c in combos:
+        argv += ["--combo", c]
+    for a in ambient:
+        argv += ["--ambient", a]
+
+    def edit():
+        results = sampling.sample_shot(session.shot_path, [sampling.ModelRequest(
+            model=model, combo_text={c.split(":")[0]: [c.split(":", 1)[1]] for c in combos},
+            ambient=[sampling.parse_region(a, "ambient") for a in ambient])])
+        r = results[0]
+        return {"model": r.model, "n": r.n, "written": r.written, "report": r.report,
+                "colors": {sampling.combo_label(k, r.n): [float(v) for v in c] for k, c in r.colors.items()}}
+
+    done = session.run("sample", argv, edit)
+    if done["result"]["written"]:
+        session.pending.pop(model, None)
+        session.pending_ambient.pop(model, None)
+    return done
+
+
+# ------------------------------------------------------------------------------------------
+# lights: a DistantLight from occluder → shadow lines, or from a chrome ball (qcusd lights)
+# ------------------------------------------------------------------------------------------
+
+
+def _pairs(params) -> list:
+    pairs = params.get("pairs")
+    if not isinstance(pairs, list) or len(pairs) < 2:
+        raise StudioError("pairs: expected at least 2 [[x0, y0], [x1, y1]] occluder → shadow lines")
+    out = []
+    for i, p in enumerate(pairs):
+        if not isinstance(p, list) or len(p) != 2:
+            raise StudioError(f"pairs[{i}]: expected [[x0, y0], [x1, y1]]")
+        out.append((list(_xy(p[0], f"pairs[{i}][0]")), list(_xy(p[1], f"pairs[{i}][1]"))))
+    return out
+
+
+def _pair_text(p) -> str:
+    (x0, y0), (x1, y1) = p
+    return f"{x0:g},{y0:g}:{x1:g},{y1:g}"
+
+
+def light_fit(session: Session, params: dict) -> dict:
+    """The live fit while lines are drawn: ``qcusd lights --dry-run``'s report (residuals of
+    both hypotheses, the chosen one, the direction), and its elevation over the ground."""
+    from ..lights import reconstruct
+
+    light = _name(params.get("light", "Key"), "light")
+    pairs = _pairs(params)
+    report = reconstruct.run_lights(session.shot_path, light=light, pairs=pairs, dry_run=True, pairs_given=True)
+    report["elevation_deg"] = elevation(session.shot_path, report["direction_world"])
+    report["command"] = ("qcusd lights " + session.shot_arg + f" --light {shlex.quote(light)} --pairs "
+                         + " ".join(_pair_text(p) for p in pairs) + " --dry-run")
+    return report
+
+
+def light_lines(session: Session, params: dict) -> dict:
+    from ..lights import reconstruct
+
+    light = _name(params.get("light", "Key"), "light")
+    pairs = _pairs(params)
+    argv = ["lights", "SHOT", "--light", light, "--pairs", *[_pair_text(p) for p in pairs]]
+    done = session.run("light from lines", argv, lambda: reconstruct.run_lights(
+        session.shot_path, light=light, pairs=pairs, pairs_given=True))
+    done["result"]["elevation_deg"] = elevation(session.shot_path, done["result"]["direction_world"])
+    return done
+
+
+def chrome_ball(session: Session, params: dict) -> dict:
+    """A light from a chrome ball in the plate: its circle clicked as centre and rim."""
+    from ..lights import reconstruct
+    from ..shot import read_shot
+
+    light = _name(params.get("light", "Key"), "light")
+    cx, cy = _xy(params.get("centre"), "centre")
+    rx, ry = _xy(params.get("rim"), "rim")
+    r = math.hypot(rx - cx, ry - cy)
+    if not r > 1:
+        raise StudioError("rim: expected a point on the ball's outline, away from its centre")
+    plate = read_shot(session.shot_path).plate
+    if plate is None:
+        raise StudioError(f"{session.shot_path}: no QcPlate with a readable qc:file (the ball is read from it)")
+    circle = (cx, cy, r)
+    plate_arg = os.path.relpath(plate.path, session.folder)
+    argv = ["lights", "SHOT", "--light", light, "--chrome-ball", plate_arg, "--ball-circle",
+            f"{cx:g},{cy:g},{r:.2f}"]
+    return session.run("chrome ball", argv, lambda: reconstruct.run_lights(
+        session.shot_path, light=light, chrome_ball=plate.path, ball_circle=circle))
+
+
+def elevation(shot_path: str, direction_world) -> float | None:
+    """The light's elevation over the ground, in degrees: asin(n_L · n_G) with the DomeLight's
+    ``qc:light:groundNormal`` (Ch. 8.3's ground); None without a hemispherical light."""
+    import numpy as np
+
+    from ..shot import read_shot
+
+    shot = read_shot(shot_path)
+    domes = [lt for lt in shot.lights if not lt.indexed]
+    if not domes or direction_world is None:
+        return None
+    n = np.asarray(domes[0].ground_normal, float)
+    d = np.asarray(direction_world, float)
+    s = float(np.dot(n, d) / (np.linalg.norm(n) * np.linalg.norm(d)))
+    return math.degrees(math.asin(max(-1.0, min(1.0, s))))
+
+
+# ------------------------------------------------------------------------------------------
+# polygon masks for masked-3D proxies (qc:proxy:maskPolygon)
+# ------------------------------------------------------------------------------------------
+
+
+def polygon_mask(session: Session, params: dict) -> dict:
+    """Write ``qc:proxy:maskPolygon`` (plate pixels) on a proxy prim."""
+    from pxr import Gf, Vt
+
+    from .. import schema as qc
+    from ..lights.authoring import open_stage, save_stage
+
+    proxy = _name(params.get("proxy"), "proxy")
+    pts = params.get("points")
+    if not isinstance(pts, list) or len(pts) < 3:
+        raise StudioError("points: expected at least 3 [x, y] polygon corners")
+    poly = [_xy(p, f"points[{i}]") for i, p in enumerate(pts)]
+
+    def edit():
+        stage = open_stage(session.shot_path)
+        prim = stage.GetPrimAtPath(proxy) if proxy.startswith("/") else None
+        if not prim or not qc.ProxyAPI(prim):
+            raise StudioError(f"proxy {proxy}: expected the path of a prim with QcProxyAPI")
+        qc.ProxyAPI(prim).CreateMaskPolygonAttr().Set(Vt.Vec2fArray([Gf.Vec2f(*p) for p in poly]))
+        save_stage(stage, session.shot_path)
+        return {"proxy": proxy, "points": [list(p) for p in poly]}
+
+    # no qcusd subcommand writes a polygon (it is one attribute): the page says so and shows it
+    text = "[" + ", ".join(f"({x:g}, {y:g})" for x, y in poly) + "]"
+    line = f"# no qcusd command: in {os.path.basename(session.shot_path)}, <{proxy}> float2[] qc:proxy:maskPolygon = {text}"
+    return session.run("polygon mask", line, edit)
+
+
+TOOLS = {
+    "sample": sample,
+    "light_fit": light_fit,
+    "light_lines": light_lines,
+    "chrome_ball": chrome_ball,
+    "polygon_mask": polygon_mask,
+}
+
+
+def apply(session: Session, tool: str, params: dict) -> dict:
+    if tool not in TOOLS:
+        raise StudioError(f"tool {tool!r}: expected one of {', '.join(TOOLS)}")
+    if not isinstance(params, dict):
+        raise StudioError(f"{tool}: expected a JSON object of parameters")
+    try:
+        return TOOLS[tool](session, params)
+    except QcusdError:
+        raise

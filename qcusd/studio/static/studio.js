@@ -1,0 +1,427 @@
+// qcusd studio: plain JS, no build step. Every request carries the session's token.
+"use strict";
+const TOKEN = new URLSearchParams(location.search).get("token") || "";
+const $ = (s) => document.querySelector(s);
+const SVG = "http://www.w3.org/2000/svg";
+
+const S = {
+  state: null, W: 0, H: 0,
+  view: { s: 1, x: 0, y: 0 },
+  tool: "pan",
+  model: null, combo: null, light: "Key",
+  lines: [], pendingPoint: null, fit: null,
+  ball: [], polygon: [], proxy: null,
+  overlays: {}, aov: "comp", previewGen: 0, previewSpp: 0, polling: false,
+  busy: 0,
+};
+
+function url(path, params) {
+  const q = new URLSearchParams(params || {});
+  q.set("token", TOKEN);
+  return path + "?" + q.toString();
+}
+
+async function api(path, body) {
+  const opts = { headers: { "X-Qcusd-Token": TOKEN } };
+  if (body !== undefined) {
+    opts.method = "POST";
+    opts.headers["Content-Type"] = "application/json";
+    opts.body = JSON.stringify(body);
+  }
+  S.busy++;
+  try {
+    const r = await fetch(path, opts);
+    const data = await r.json().catch(() => ({}));
+    if (!r.ok) throw new Error(data.error || ("HTTP " + r.status));
+    return data;
+  } finally {
+    S.busy--;
+  }
+}
+
+function status(text, isError) {
+  const el = $("#status");
+  el.textContent = text;
+  el.className = isError ? "error" : "";
+}
+
+// ---------------------------------------------------------------- view: zoom and pan
+function applyView() {
+  const v = S.view;
+  $("#stage").style.transform = `translate(${v.x}px, ${v.y}px) scale(${v.s})`;
+}
+
+function fitView() {
+  const vp = $("#viewport").getBoundingClientRect();
+  const s = Math.min(vp.width / S.W, vp.height / S.H);
+  S.view = { s, x: (vp.width - S.W * s) / 2, y: (vp.height - S.H * s) / 2 };
+  applyView();
+}
+
+// plate pixel coordinates (continuous, 0 at the top-left corner) <-> client coordinates
+function clientToPlate(cx, cy) {
+  const r = $("#plate").getBoundingClientRect();
+  return [(cx - r.left) / r.width * S.W, (cy - r.top) / r.height * S.H];
+}
+function plateToClient(x, y) {
+  const r = $("#plate").getBoundingClientRect();
+  return [r.left + x / S.W * r.width, r.top + y / S.H * r.height];
+}
+
+// ---------------------------------------------------------------- state and panels
+async function loadState() {
+  S.state = await api("/api/state");
+  const st = S.state;
+  $("#shot-name").textContent = st.shot;
+  if (st.plate && (st.plate.width !== S.W || st.plate.height !== S.H)) {
+    S.W = st.plate.width; S.H = st.plate.height;
+    for (const el of [$("#stage"), $("#plate"), $("#marks"), $("#after")]) {
+      el.style.width = S.W + "px"; el.style.height = S.H + "px";
+    }
+    $("#preview").style.width = S.W + "px"; $("#preview").style.height = S.H + "px";
+    $("#marks").setAttribute("viewBox", `0 0 ${S.W} ${S.H}`);
+    fitView();
+  }
+  if (!S.model && st.shadow_models.length) S.model = st.shadow_models[0].path;
+  if (!S.proxy && st.proxies.length) S.proxy = st.proxies[st.proxies.length - 1].path;
+  $("#commands").textContent = st.history.map((h) => h.command).join("\n") || "(no edits yet)";
+  renderOverlayList();
+  renderToolOptions();
+  drawMarks();
+}
+
+function model() {
+  return (S.state.shadow_models || []).find((m) => m.path === S.model);
+}
+
+function renderToolOptions() {
+  const el = $("#tool-options");
+  const st = S.state;
+  let h = "";
+  if (S.tool === "sample" || S.tool === "ambient") {
+    h += `<h3>Shadow model</h3><select id="model-select">` +
+      st.shadow_models.map((m) => `<option ${m.path === S.model ? "selected" : ""}>${m.path}</option>`).join("") +
+      `</select>`;
+    const m = model();
+    if (m) {
+      h += `<div class="hint">lights L0…L${m.n - 1}: ${m.lights.join(", ")}; kernel ${m.kernel}×${m.kernel}</div>`;
+      if (S.tool === "sample") {
+        h += `<div class="combos">` + m.combinations.map((c) => {
+          const cls = ["combo", c.color === null && !c.pending ? "missing" : "", c.pending ? "pending" : "",
+            c.label === S.combo ? "chosen" : ""].join(" ");
+          const sw = c.color ? `<span class="swatch" style="background: rgb(${c.color.map((v) => Math.round(v * 255)).join(",")})"></span>` : "";
+          return `<div class="${cls}" data-combo="${c.label}" title="L0…L${m.n - 1}, 1 = lit">${c.label}${sw}</div>`;
+        }).join("") + `</div>`;
+        h += `<div id="missing" class="hint">still missing: ${m.missing.length ? m.missing.join(", ") : "none"}</div>`;
+        h += `<div class="hint">choose a combination, then click the plate where it is (the square is the kernel)</div>`;
+      } else {
+        h += `<div class="hint">click the plate where only the sky lights it (ambient colour); now ${
+          m.ambient_pixel ? m.ambient_pixel.join(", ") : "unset"}</div>`;
+      }
+    }
+  } else if (S.tool === "lines" || S.tool === "ball") {
+    h += `<h3>Light</h3><input id="light-name" type="text" value="${S.light}">`;
+    if (S.tool === "lines") {
+      h += `<div class="hint">click an occluder point, then where its shadow falls; ${S.lines.length} line(s)</div>`;
+      h += `<div id="fit" class="fit">${fitText()}</div>`;
+      h += `<button id="apply-lines" ${S.lines.length < 2 ? "disabled" : ""}>Write light</button> ` +
+        `<button id="clear-lines">Clear lines</button>`;
+    } else {
+      h += `<div class="hint">click the ball's centre, then a point of its outline</div>`;
+    }
+  } else if (S.tool === "polygon") {
+    h += `<h3>Proxy</h3><select id="proxy-select">` +
+      st.proxies.map((p) => `<option ${p.path === S.proxy ? "selected" : ""}>${p.path}</option>`).join("") +
+      `</select><div class="hint">click corners; double-click or "Write" closes (${S.polygon.length} points)</div>` +
+      `<button id="apply-polygon" ${S.polygon.length < 3 ? "disabled" : ""}>Write mask</button> ` +
+      `<button id="clear-polygon">Clear</button>`;
+  } else {
+    h += `<div class="hint">drag to pan, wheel to zoom; choose a tool on the left</div>`;
+  }
+  el.innerHTML = h;
+  const on = (sel, ev, f) => { const e = el.querySelector(sel); if (e) e.addEventListener(ev, f); };
+  on("#model-select", "change", (e) => { S.model = e.target.value; renderToolOptions(); drawMarks(); });
+  on("#proxy-select", "change", (e) => { S.proxy = e.target.value; });
+  on("#light-name", "change", (e) => { S.light = e.target.value; });
+  on("#apply-lines", "click", applyLines);
+  on("#clear-lines", "click", () => { S.lines = []; S.fit = null; renderToolOptions(); drawMarks(); });
+  on("#apply-polygon", "click", applyPolygon);
+  on("#clear-polygon", "click", () => { S.polygon = []; renderToolOptions(); drawMarks(); });
+  el.querySelectorAll(".combo").forEach((c) => c.addEventListener("click", () => {
+    S.combo = c.dataset.combo; renderToolOptions();
+  }));
+}
+
+function fitText() {
+  const f = S.fit;
+  if (!f) return S.lines.length < 2 ? "draw at least 2 lines" : "…";
+  if (f.error) return `<span class="err">${f.error}</span>`;
+  const r = f.fit;
+  let t = `hypothesis: ${r.hypothesis}<br>parallel residual ${r.residual_parallel_px.toFixed(2)} px`;
+  if (r.residual_converging_px !== null && r.residual_converging_px !== undefined)
+    t += `<br>converging residual ${r.residual_converging_px.toFixed(2)} px`;
+  t += `<br>direction (world) ${f.direction_world.map((v) => v.toFixed(3)).join(", ")}`;
+  if (f.elevation_deg !== null) t += `<br>elevation over the ground ${f.elevation_deg.toFixed(1)}°`;
+  return t;
+}
+
+function renderOverlayList() {
+  const st = S.state;
+  const items = [];
+  for (const p of st.proxies) if (p.has_mask) items.push(["proxy", p.path, `proxy mask ${p.path}`]);
+  for (const l of st.lights) if (l.has_shadow_mask) items.push(["shadow", l.path, `shadow mask ${l.path}`]);
+  items.push(["preview", "changed", "changed region (preview)"]);
+  items.push(["preview", "ratio", "ratio composite/plate (preview)"]);
+  $("#overlay-list").innerHTML = items.map(([k, p, label]) => {
+    const key = k + ":" + p;
+    return `<label><input type="checkbox" data-key="${key}" ${S.overlays[key] ? "checked" : ""}> ${label}</label><br>`;
+  }).join("");
+  $("#overlay-list").querySelectorAll("input").forEach((i) => i.addEventListener("change", () => {
+    S.overlays[i.dataset.key] = i.checked; drawOverlays();
+  }));
+  drawOverlays();
+}
+
+function drawOverlays() {
+  const box = $("#overlays");
+  box.innerHTML = "";
+  for (const [key, on] of Object.entries(S.overlays)) {
+    if (!on) continue;
+    const [kind, prim] = [key.slice(0, key.indexOf(":")), key.slice(key.indexOf(":") + 1)];
+    const img = document.createElement("img");
+    img.src = kind === "preview" ? url("/img/preview/" + prim, { g: S.previewGen, s: S.previewSpp })
+                                 : url("/img/overlay/" + kind, { prim, v: S.state.history.length });
+    img.style.width = S.W + "px"; img.style.height = S.H + "px";
+    img.dataset.key = key;
+    box.appendChild(img);
+  }
+}
+
+// ---------------------------------------------------------------- marks (SVG, plate pixels)
+function el(name, attrs, text) {
+  const e = document.createElementNS(SVG, name);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  if (text) e.textContent = text;
+  return e;
+}
+
+function drawMarks() {
+  const svg = $("#marks");
+  svg.innerHTML = "";
+  if (!S.state) return;
+  const m = model();
+  if (m && (S.tool === "sample" || S.tool === "ambient")) {
+    const k = m.kernel;
+    for (const c of m.combinations) {
+      const p = c.pending || c.pixel;
+      if (!p) continue;
+      svg.appendChild(el("rect", { class: "kernel", x: p[0] - (k - 1) / 2, y: p[1] - (k - 1) / 2, width: k, height: k }));
+      svg.appendChild(el("text", { x: p[0] + k, y: p[1] - k }, c.label + (c.pending ? "*" : "")));
+    }
+    const a = m.pending_ambient || m.ambient_pixel;
+    if (a) {
+      svg.appendChild(el("rect", { class: "kernel", x: a[0] - (k - 1) / 2, y: a[1] - (k - 1) / 2, width: k, height: k }));
+      svg.appendChild(el("text", { x: a[0] + k, y: a[1] - k }, "ambient"));
+    }
+  }
+  if (S.tool === "lines") {
+    for (const [o, s] of S.lines) {
+      svg.appendChild(el("line", { x1: o[0] + .5, y1: o[1] + .5, x2: s[0] + .5, y2: s[1] + .5 }));
+      svg.appendChild(el("circle", { class: "dot", cx: o[0] + .5, cy: o[1] + .5, r: 2 }));
+    }
+    if (S.pendingPoint) svg.appendChild(el("circle", { class: "dot", cx: S.pendingPoint[0] + .5, cy: S.pendingPoint[1] + .5, r: 3 }));
+  }
+  if (S.tool === "ball" && S.ball.length) {
+    const [c, r] = S.ball;
+    svg.appendChild(el("circle", { class: "dot", cx: c[0], cy: c[1], r: 2 }));
+    if (r) svg.appendChild(el("circle", { cx: c[0], cy: c[1], r: Math.hypot(r[0] - c[0], r[1] - c[1]) }));
+  }
+  if (S.tool === "polygon" && S.polygon.length)
+    svg.appendChild(el("polyline", { points: S.polygon.map((p) => p.join(",")).join(" ") }));
+}
+
+// ---------------------------------------------------------------- tools
+async function run(tool, params) {
+  try {
+    status(tool + " …");
+    const done = await api("/api/tool/" + tool, params);
+    status(done.command || "");
+    await loadState();
+    pollPreview();
+    return done;
+  } catch (e) {
+    status(e.message, true);
+    throw e;
+  }
+}
+
+async function click(x, y, ev) {
+  const ix = Math.floor(x), iy = Math.floor(y);
+  if (ix < 0 || iy < 0 || ix >= S.W || iy >= S.H) return;
+  if (S.tool === "sample") {
+    const m = model();
+    if (!m) return status("no shadow model in the shot", true);
+    const combo = S.combo || (m.missing[0] || m.combinations[0].label);
+    S.combo = combo;
+    await run("sample", { model: S.model, combo, xy: [ix, iy] });
+    const m2 = model();
+    if (m2 && m2.missing.length) S.combo = m2.missing[0];
+    renderToolOptions();
+  } else if (S.tool === "ambient") {
+    await run("sample", { model: S.model, combo: "ambient", xy: [ix, iy] });
+  } else if (S.tool === "lines") {
+    // pixel-index coordinates: the centre of pixel i is i (as qcusd lights --pairs reads them)
+    const p = [+(x - .5).toFixed(1), +(y - .5).toFixed(1)];
+    if (!S.pendingPoint) S.pendingPoint = p;
+    else { S.lines.push([S.pendingPoint, p]); S.pendingPoint = null; await liveFit(); }
+    renderToolOptions(); drawMarks();
+  } else if (S.tool === "ball") {
+    if (S.ball.length !== 1) { S.ball = [[x, y]]; drawMarks(); }
+    else {
+      S.ball.push([x, y]); drawMarks();
+      await run("chrome_ball", { light: S.light, centre: S.ball[0], rim: S.ball[1] });
+    }
+  } else if (S.tool === "polygon") {
+    S.polygon.push([+x.toFixed(1), +y.toFixed(1)]);
+    renderToolOptions(); drawMarks();
+  }
+}
+
+async function liveFit() {
+  if (S.lines.length < 2) { S.fit = null; return; }
+  try { S.fit = await api("/api/tool/light_fit", { light: S.light, pairs: S.lines }); }
+  catch (e) { S.fit = { error: e.message }; }
+  renderToolOptions();
+}
+
+async function applyLines() {
+  await run("light_lines", { light: S.light, pairs: S.lines });
+  S.lines = []; S.fit = null; renderToolOptions(); drawMarks();
+}
+
+async function applyPolygon() {
+  if (S.polygon.length < 3) return;
+  await run("polygon_mask", { proxy: S.proxy, points: S.polygon });
+  S.polygon = []; renderToolOptions(); drawMarks();
+}
+
+async function undo() {
+  try {
+    const d = await api("/api/undo", {});
+    status("undone: " + d.command);
+    await loadState(); pollPreview();
+  } catch (e) { status(e.message, true); }
+}
+
+// ---------------------------------------------------------------- preview
+async function startPreview() {
+  await api("/api/preview/start", {});
+  pollPreview();
+}
+
+async function pollPreview() {
+  if (S.polling) return;
+  S.polling = true;
+  try {
+    for (;;) {
+      const p = await api("/api/preview");
+      $("#preview-status").textContent = `render ${p.generation}: ${p.status}` + (p.spp ? `, ${p.spp} spp` : "") +
+        (p.error ? ` — ${p.error}` : "");
+      $("#preview-status").dataset.status = p.status;
+      $("#preview-status").dataset.spp = p.spp;
+      if (p.generation !== S.previewGen || p.spp !== S.previewSpp) {
+        S.previewGen = p.generation; S.previewSpp = p.spp;
+        const sel = $("#aov");
+        const keep = sel.value || "comp";
+        sel.innerHTML = p.aovs.filter((a) => a !== "changed" && a !== "ratio")
+          .map((a) => `<option ${a === keep ? "selected" : ""}>${a}</option>`).join("");
+        showPreview();
+        drawOverlays();
+        $("#numbers").textContent = numbersText(p.numbers);
+      }
+      if (p.status !== "rendering") break;
+      await new Promise((r) => setTimeout(r, 700));
+    }
+  } finally { S.polling = false; }
+}
+
+function numbersText(n) {
+  if (!n || n.total_pixels === undefined) return "";
+  const lines = [`changed region: ${n.changed_pixels} of ${n.total_pixels} px`];
+  const a = n.proportionality_outside;
+  if (a) lines.push("(a) proportionality outside: " + JSON.stringify(a));
+  if (Array.isArray(n.shadow_ratios)) for (const r of n.shadow_ratios)
+    lines.push("(b) " + JSON.stringify(r));
+  else if (n.shadow_ratios) lines.push("(b) " + n.shadow_ratios);
+  return lines.join("\n");
+}
+
+function showPreview() {
+  const aov = $("#aov").value || "comp";
+  if (!S.previewSpp) { $("#preview").removeAttribute("src"); return; }
+  $("#preview").src = url("/img/preview/" + aov, { g: S.previewGen, s: S.previewSpp });
+  applySlider();
+}
+
+function applySlider() {
+  const v = +$("#slider").value;  // 100: all after (the preview), 0: all before (the plate)
+  $("#after").style.clipPath = `inset(0 ${100 - v}% 0 0)`;
+}
+
+// ---------------------------------------------------------------- events
+function setTool(t) {
+  S.tool = t;
+  document.querySelectorAll("#tools button[data-tool]").forEach((b) => b.classList.toggle("active", b.dataset.tool === t));
+  $("#viewport").classList.toggle("pan", t === "pan");
+  renderToolOptions(); drawMarks();
+}
+
+function wire() {
+  document.querySelectorAll("#tools button[data-tool]").forEach((b) => b.addEventListener("click", () => setTool(b.dataset.tool)));
+  $("#undo").addEventListener("click", undo);
+  $("#fit").addEventListener("click", fitView);
+  $("#render").addEventListener("click", startPreview);
+  $("#aov").addEventListener("change", showPreview);
+  $("#slider").addEventListener("input", applySlider);
+  const vp = $("#viewport");
+  let drag = null;
+  vp.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const r = vp.getBoundingClientRect();
+    const mx = e.clientX - r.left, my = e.clientY - r.top;
+    const f = Math.exp(-e.deltaY * 0.0015);
+    const v = S.view;
+    v.x = mx - (mx - v.x) * f; v.y = my - (my - v.y) * f; v.s *= f;
+    applyView();
+  }, { passive: false });
+  vp.addEventListener("mousedown", (e) => {
+    if (S.tool === "pan" || e.button === 1 || e.shiftKey) {
+      drag = { x: e.clientX, y: e.clientY, vx: S.view.x, vy: S.view.y, moved: false };
+      e.preventDefault();
+    }
+  });
+  window.addEventListener("mousemove", (e) => {
+    if (!drag) return;
+    S.view.x = drag.vx + e.clientX - drag.x; S.view.y = drag.vy + e.clientY - drag.y;
+    drag.moved = true; applyView();
+  });
+  window.addEventListener("mouseup", () => { drag = null; });
+  vp.addEventListener("click", (e) => {
+    if (S.tool === "pan" || e.shiftKey) return;
+    const [x, y] = clientToPlate(e.clientX, e.clientY);
+    click(x, y, e).catch(() => {});
+  });
+  vp.addEventListener("dblclick", (e) => { if (S.tool === "polygon") { e.preventDefault(); applyPolygon(); } });
+  window.addEventListener("keydown", (e) => { if ((e.ctrlKey || e.metaKey) && e.key === "z") { e.preventDefault(); undo(); } });
+  window.addEventListener("resize", fitView);
+}
+
+async function main() {
+  wire();
+  $("#plate").src = url("/img/plate");
+  await loadState();
+  pollPreview();
+}
+
+window.studio = { S, plateToClient, clientToPlate, loadState, setTool };
+main().catch((e) => status(e.message, true));
