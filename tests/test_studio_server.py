@@ -177,7 +177,9 @@ def test_a_sample_is_the_plate_kernel_mean(client, shot):
     r = client.post("/api/tool/sample", headers=H, json={"model": model, "combo": "1", "xy": [940, 360]})
     assert r.status_code == 200, r.text
     done = r.json()
-    assert done["command"] == "qcusd sample shot.usda --model /World/ShadowModels/Sheet --combo 1:940,360"
+    # the other combination is sampled again where it was (its qc:pixels), not chosen anew
+    assert done["command"] == ("qcusd sample shot.usda --model /World/ShadowModels/Sheet --combo 0:896,295 "
+                               "--combo 1:940,360")
     assert done["result"]["written"]  # the model already had both colours: written at once
     expect = plate[358:363, 938:943].reshape(-1, 3).mean(0)
     state = client.get("/api/state", headers=H).json()
@@ -282,3 +284,17 @@ def test_studio_command_bad_input_is_one_line(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("qcusd: error: ") and "no such shot file" in err[0]
     assert main(["studio"]) == 2
     assert not list(tmp_path.iterdir())
+
+
+def test_the_ambient_pixel_alone_keeps_the_sampled_colours(client, shot):
+    """``qcusd sample --ambient`` alone would choose the combinations' pixels automatically; the
+    page names their recorded pixels instead, so the colours stay the ones sampled there."""
+    from qcusd.shot import read_shot
+
+    before = read_shot(str(shot)).shadow_models[0].colors.copy()
+    done = client.post("/api/tool/sample", headers=H,
+                       json={"model": "/World/ShadowModels/Sheet", "combo": "ambient", "xy": [700, 450]}).json()
+    assert done["command"].endswith("--combo 0:896,295 --combo 1:930,350 --ambient 700,450")
+    after = read_shot(str(shot)).shadow_models[0]
+    assert np.array_equal(after.colors, before)
+    assert "qc:ambientPixel = (700, 450)" in shot.read_text()

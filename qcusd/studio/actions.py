@@ -119,7 +119,12 @@ def sample(session: Session, params: dict) -> dict:
         if not isinstance(combo, str) or not combo or any(c not in "01" for c in combo):
             raise StudioError(f"combo {combo!r}: expected L0…Ln-1 as 0/1 characters, or 'ambient'")
         pend[combo] = (x, y)
-    combos = [f"{c}:{px},{py}" for c, (px, py) in sorted(pend.items())]
+    # the combinations already sampled are sampled again at their recorded qc:pixels, so that an
+    # edit of one never leaves the others to qcusd sample's automatic choice (which it makes for
+    # the combinations a call does not name, e.g. one with --ambient alone)
+    clicked = dict(_recorded_pixels(session.shot_path, model))
+    clicked.update(pend)
+    combos = [f"{c}:{px},{py}" for c, (px, py) in sorted(clicked.items())]
     ambient = [f"{px},{py}" for px, py in [session.pending_ambient[model]]] if model in session.pending_ambient else []
     argv = ["sample", "SHOT", "--model", model]
     for c in combos:
@@ -140,6 +145,26 @@ def sample(session: Session, params: dict) -> dict:
         session.pending.pop(model, None)
         session.pending_ambient.pop(model, None)
     return done
+
+
+def _recorded_pixels(shot_path: str, model: str) -> dict[str, tuple[int, int]]:
+    """The model's qc:pixels by combination label, for the combinations that have a colour."""
+    from .. import schema as qc
+    from ..lights.authoring import open_stage
+    from ..sample import combo_label
+
+    stage = open_stage(shot_path)  # held: its prims expire with it
+    prim = stage.GetPrimAtPath(model) if model.startswith("/") else None
+    sch = qc.ShadowModel(prim) if prim else None
+    if not sch:
+        return {}
+    lights = sch.GetLightsRel().GetTargets() if sch.GetLightsRel() else []
+    n = len(lights)
+    cols = sch.GetColorsAttr().Get() if sch.GetColorsAttr() else None
+    pix = sch.GetPixelsAttr().Get() if sch.GetPixelsAttr() else None
+    if not cols or not pix or len(cols) != 1 << n or len(pix) != 1 << n:
+        return {}
+    return {combo_label(k, n): (int(p[0]), int(p[1])) for k, p in enumerate(pix) if p[0] >= 0 and p[1] >= 0}
 
 
 # ------------------------------------------------------------------------------------------

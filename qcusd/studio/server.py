@@ -47,6 +47,7 @@ class TokenMiddleware:
 
 
 def create_app(shot_path: str, token: str, *, preview: Preview | None = None):
+    # (tests pass a Preview of one short pass; the command renders qcusd.studio.preview.STEPS)
     """The studio's ASGI app for the shot at ``shot_path`` (its folder is the only one served)."""
     from starlette.applications import Starlette
     from starlette.concurrency import run_in_threadpool
@@ -66,7 +67,9 @@ def create_app(shot_path: str, token: str, *, preview: Preview | None = None):
         return Response(data, media_type="image/png", headers={"Cache-Control": "no-store"})
 
     async def index(request: Request):
-        return Response((STATIC / "index.html").read_bytes(), media_type=CONTENT_TYPES[".html"],
+        # the page's own links carry the token (it is URL-safe base64: nothing to escape)
+        page = (STATIC / "index.html").read_bytes().replace(b"__TOKEN__", token.encode())
+        return Response(page, media_type=CONTENT_TYPES[".html"],
                         headers={"Cache-Control": "no-store"})
 
     async def static(request: Request):

@@ -123,7 +123,7 @@ function renderToolOptions() {
     h += `<h3>Light</h3><input id="light-name" type="text" value="${S.light}">`;
     if (S.tool === "lines") {
       h += `<div class="hint">click an occluder point, then where its shadow falls; ${S.lines.length} line(s)</div>`;
-      h += `<div id="fit" class="fit">${fitText()}</div>`;
+      h += `<div id="fit-info" class="fit">${fitText()}</div>`;
       h += `<button id="apply-lines" ${S.lines.length < 2 ? "disabled" : ""}>Write light</button> ` +
         `<button id="clear-lines">Clear lines</button>`;
     } else {
@@ -271,7 +271,7 @@ async function click(x, y, ev) {
     await run("sample", { model: S.model, combo: "ambient", xy: [ix, iy] });
   } else if (S.tool === "lines") {
     // pixel-index coordinates: the centre of pixel i is i (as qcusd lights --pairs reads them)
-    const p = [+(x - .5).toFixed(1), +(y - .5).toFixed(1)];
+    const p = [Math.round((x - .5) * 10) / 10, Math.round((y - .5) * 10) / 10];
     if (!S.pendingPoint) S.pendingPoint = p;
     else { S.lines.push([S.pendingPoint, p]); S.pendingPoint = null; await liveFit(); }
     renderToolOptions(); drawMarks();
