@@ -1,12 +1,13 @@
 """qcusd studio in a real browser: Debian's Chromium driven by Playwright.
 
-The test takes shots/cleargrasp_table without its light's direction and its shadow model's
-colours, and recreates them by clicking on the plate as a user would — zoomed in on each
-point — with the tools that exist today: the light from occluder → shadow lines, the 2^n
-shadow-model samples and the ambient pixel (the camera, the ground plane and the placement
-are the lead's authoring commands, not yet on this branch: the scripted shot's are kept). It
-asserts the USD written, undo, and that the preview's composite matches the scripted shot's
-rendered with the same settings within a stated tolerance.
+The test takes shots/cleargrasp_table without its camera, its sheet plane's transform, its
+light's direction, its shadow model's colours and its teapot's transform, and recreates them on
+the page as a user would — zoomed in on each point: the camera from the script's intrinsics, the
+ground plane dragged over the sheet, the light from the script's occluder → shadow lines, the
+2^n shadow-model samples and the ambient pixel at the script's pixels, the teapot clicked where
+the script stands it, then dragged and turned with the wheel. It asserts the USD written, undo,
+and that the preview's composite matches the scripted shot's rendered with the same settings
+within a stated tolerance.
 
 Screenshots of each tool go to $QCUSD_STUDIO_SCREENSHOTS when set (docs/studio/ was made so).
 """
@@ -40,17 +41,36 @@ PREVIEW = ((1, 16, 16),)  # one short pass: spp 1, 16 shadow and 16 ambient samp
 # which make_shot.py found from the same pairs' 3-D points on the depth map: measured 6.35°.
 DIRECTION_TOLERANCE_DEG = 8.0
 # The composite against the scripted shot's at the same settings (8-bit, whole frame): the
-# shadows differ only where the 6° move their edges; measured 43.5 dB over the frame (0.2 % of
-# pixels > 8/255), 30.1 dB over the 33 432 px the object and its shadow change.
+# shadows differ where the light's 6.35° move their edges: measured 41.1 dB over the frame (0.3 % of
+# pixels > 8/255), 27.7 dB over the 33 432 px the object and its shadow change.
 PSNR_MIN_DB = 38.0
+# The sheet plane fitted to the depth in the dragged rectangle against the script's (fitted to all
+# the valid depth off the bottles), and the teapot placed on it against the script's.
+PLANE_TOLERANCE_DEG, PLANE_TOLERANCE_MM = 1.0, 5.0  # measured 0.14°, 0.29 mm
+TEAPOT_TOLERANCE_MM, TEAPOT_TOLERANCE_DEG = 5.0, 1.0  # measured 1.55 mm, 0.14°
+
+
+CAMERA = {"fx": 921.0, "cx": 642.0, "cy": 359.0}  # samples.json's (the D435's intrinsics)
+SHEET = "/World/Proxies/Sheet"
+TEAPOT = "/World/CG/Teapot"
+TEAPOT_PIXEL, TEAPOT_YAW, TEAPOT_SCALE = (545.0, 250.0), 100.0, 0.5  # make_shot.py's
+SHEET_REGION = (150, 120, 1250, 715)  # the sheet around the bottles (x0, y0, x1, y1; RANSAC drops them)
 
 
 def strip(shot: Path) -> None:
-    """Remove what the clicks are to recreate: the light's direction and correspondences, the
-    shadow model's colours, pixels and ambient colour."""
+    """Remove what the page is to recreate: the camera, the sheet plane's transform, the light's
+    direction and correspondences, the shadow model's colours, pixels and ambient colour, and
+    the teapot's transform."""
     from pxr import Usd
 
     stage = Usd.Stage.Open(str(shot))
+    stage.RemovePrim("/World/Camera")
+    stage.GetPrimAtPath("/World/Plate").RemoveProperty("qc:camera")
+    stage.GetPrimAtPath("/Render/Settings").RemoveProperty("camera")
+    for path in (SHEET, TEAPOT):
+        prim = stage.GetPrimAtPath(path)
+        for name in ("xformOp:transform", "xformOpOrder"):
+            prim.RemoveProperty(name)
     key = stage.GetPrimAtPath(KEY)
     for name in ("xformOp:transform", "xformOpOrder", "qc:light:correspondences"):
         key.RemoveProperty(name)
@@ -147,19 +167,56 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
         assert np.allclose(before, after, atol=0.5)
         page.click("#fit")
 
-        def click_plate(x, y, zoom=10):
-            """Click plate point (x, y) (pixel-index coordinates: pixel i's centre is i) as a user
-            who zooms in on it: the view at an integer scale and offset, so the click is exact."""
+        def zoom_on(x, y, zoom):
+            """The view as a user who zooms in on plate point (x, y): an integer scale and offset,
+            so a click lands on the point exactly."""
             page.evaluate("""([x, y, s]) => {
                 const vp = document.querySelector('#viewport');
                 const S = window.studio.S;
-                S.view = {s, x: Math.round(vp.clientWidth / 2 - (x + 0.5) * s),
-                          y: Math.round(vp.clientHeight / 2 - (y + 0.5) * s)};
+                S.view = {s, x: Math.round(vp.clientWidth / 2 - x * s), y: Math.round(vp.clientHeight / 2 - y * s)};
                 document.querySelector('#stage').style.transform =
                     `translate(${S.view.x}px, ${S.view.y}px) scale(${s})`;
             }""", [x, y, zoom])
-            px, py = page.evaluate(f"window.studio.plateToClient({x + 0.5}, {y + 0.5})")
-            page.mouse.click(px, py)
+            return page.evaluate(f"window.studio.plateToClient({x}, {y})")
+
+        def click_at(x, y, zoom=10):
+            """Click plate position (x, y) (continuous: pixel i spans [i, i + 1))."""
+            page.mouse.click(*zoom_on(x, y, zoom))
+
+        def click_pixel(x, y, zoom=4):
+            click_at(x + 0.5, y + 0.5, zoom)
+
+        def history(n):
+            try:
+                page.wait_for_function(f"window.studio.S.state.history.length === {n} && window.studio.S.busy === 0")
+            except Exception:
+                raise AssertionError(f"expected {n} edits; the page: " + page.evaluate(
+                    "JSON.stringify([window.studio.S.state.history, document.querySelector('#status').textContent])"))
+
+        # 0. the camera from intrinsics, the ground plane dragged over open sheet
+        page.click("button[data-tool=camera]")
+        page.fill("#cam-fx", str(CAMERA["fx"]))
+        page.fill("#cam-cx", str(CAMERA["cx"]))
+        page.fill("#cam-cy", str(CAMERA["cy"]))
+        snap(page, "camera.png")
+        page.click("#apply-camera")
+        history(1)
+        page.click("button[data-tool=plane]")
+        page.fill("#plane-name", "Sheet")
+        page.dispatch_event("#plane-name", "change")
+        page.select_option("#plane-model", MODEL)
+        page.click("#fit")
+        x0, y0, x1, y1 = SHEET_REGION
+        a = page.evaluate(f"window.studio.plateToClient({x0}, {y0})")
+        b = page.evaluate(f"window.studio.plateToClient({x1}, {y1})")
+        page.mouse.move(*a)
+        page.mouse.down()
+        page.mouse.move((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, steps=4)
+        page.mouse.move(*b, steps=4)
+        page.mouse.up()
+        history(2)
+        page.wait_for_function("document.querySelector('#plane-info').textContent.includes('inliers')")
+        snap(page, "ground-plane.png")
 
         # overlays: proxy and shadow masks
         page.check("input[data-key='proxy:/World/Proxies/Sheet']")
@@ -172,22 +229,22 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
         # 1. the light from occluder → shadow lines, with the live fit
         page.click("button[data-tool=lines]")
         for o, s in pairs:
-            click_plate(*o)
-            click_plate(*s)
+            click_at(*o)
+            click_at(*s)
         page.wait_for_function("document.querySelector('#fit-info').textContent.includes('elevation')")
         fit_text = page.inner_text("#fit-info")
         assert "parallel residual" in fit_text and "elevation over the ground" in fit_text
         page.click("#fit")  # the whole plate, to show the lines
         snap(page, "light-from-lines.png")
         page.click("#apply-lines")
-        page.wait_for_function("document.querySelector('#commands').textContent.includes('qcusd lights')")
+        history(3)
 
         # 2. the shadow model's 2^n colours: the page lists the missing combinations
         page.click("button[data-tool=sample]")
         assert "still missing: 0, 1" in page.inner_text("#missing")
         for k, (x, y) in enumerate(sample_pixels):
             page.click(f".combo[data-combo='{k}']")
-            click_plate(x, y, zoom=4)
+            click_pixel(x, y)
             page.wait_for_function(f"window.studio.S.state.shadow_models[0].combinations[{k}]"
                                    ".color !== null || window.studio.S.state.shadow_models[0].missing.length < 2")
         page.wait_for_function("window.studio.S.state.shadow_models[0].missing.length === 0")
@@ -197,16 +254,42 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
 
         # 3. the ambient pixel, then undo and again
         page.click("button[data-tool=ambient]")
-        click_plate(*ambient_pixel, zoom=4)
+        click_pixel(*ambient_pixel)
         page.wait_for_function("window.studio.S.state.shadow_models[0].ambient_pixel !== null")
         assert "qc:ambientPixel" in shot.read_text()
         page.click("#undo")
         page.wait_for_function("window.studio.S.state.shadow_models[0].ambient_pixel === null")
         assert "qc:ambientPixel" not in shot.read_text()
-        click_plate(*ambient_pixel, zoom=4)
+        click_pixel(*ambient_pixel)
         page.wait_for_function("window.studio.S.state.shadow_models[0].ambient_pixel !== null")
         page.click("#fit")
         snap(page, "ambient-pixel.png")
+        n = page.evaluate("window.studio.S.state.history.length")
+
+        # 4. the teapot: a click places it, a drag moves it, the wheel turns it (15° a step)
+        page.click("button[data-tool=place]")
+        page.fill("#place-scale", str(TEAPOT_SCALE))
+        page.dispatch_event("#place-scale", "change")
+        page.select_option("#place-anchor", "origin")  # as the script stands it: its origin on the sheet
+        click_at(700, 420, zoom=1)
+        history(n + 1)
+        end = zoom_on(*TEAPOT_PIXEL, 1)  # the drag's end centred, then its start where it is now
+        start = page.evaluate("window.studio.plateToClient(700, 420)")
+        page.mouse.move(*start)
+        page.mouse.down()
+        page.mouse.move((start[0] + end[0]) / 2, (start[1] + end[1]) / 2, steps=5)
+        page.mouse.move(*end, steps=5)
+        page.mouse.up()
+        history(n + 2)
+        for _ in range(6):  # six wheel steps up: 90° (one edit once the wheel rests)
+            page.mouse.wheel(0, -100)
+        history(n + 3)
+        assert " --yaw 90 " in page.evaluate("window.studio.S.state.history.at(-1).command")
+        page.fill("#place-yaw", str(TEAPOT_YAW))  # and the script's 100°, typed
+        page.press("#place-yaw", "Enter")
+        history(n + 4)
+        page.click("#fit")
+        snap(page, "place-object.png")
 
         # 4. the preview (started by the last edit), the before/after slider, an AOV
         page.wait_for_function("document.querySelector('#preview-status').dataset.status === 'done'",
@@ -231,6 +314,29 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
 
     # ---- the USD the clicks wrote
     made = read_shot(str(shot))
+    for k in ("fx", "fy", "cx", "cy"):
+        assert getattr(made.camera, k) == pytest.approx(getattr(truth.camera, k), abs=1e-3), k
+    sheet = next(p for p in made.proxies if p.path == SHEET)
+    sheet_truth = next(p for p in truth.proxies if p.path == SHEET)
+    n_made, n_truth = sheet.to_world[:3, 1], sheet_truth.to_world[:3, 1]
+    plane_deg = np.degrees(np.arccos(np.clip(abs(np.dot(n_made, n_truth)), -1, 1)))
+    plane_mm = 1000 * abs(np.dot(n_truth, sheet.to_world[:3, 3] - sheet_truth.to_world[:3, 3]))
+    assert plane_deg < PLANE_TOLERANCE_DEG and plane_mm < PLANE_TOLERANCE_MM, (plane_deg, plane_mm)
+    from pxr import UsdGeom
+
+    def world(path, stage_path):
+        stage = Usd.Stage.Open(str(stage_path))
+        prim = stage.GetPrimAtPath(path)
+        return np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default())).T
+
+    tm, tt = world(TEAPOT, shot), world(TEAPOT, scripted)
+    teapot_mm = 1000 * np.linalg.norm(tm[:3, 3] - tt[:3, 3])
+    r = (tm[:3, :3] / TEAPOT_SCALE) @ (tt[:3, :3] / TEAPOT_SCALE).T
+    teapot_deg = np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)))
+    assert np.allclose(np.linalg.norm(tm[:3, :3], axis=0), TEAPOT_SCALE, atol=1e-6)
+    assert teapot_mm < TEAPOT_TOLERANCE_MM and teapot_deg < TEAPOT_TOLERANCE_DEG, (teapot_mm, teapot_deg)
+    print(f"plane {plane_deg:.2f} deg, {plane_mm:.2f} mm; teapot {teapot_mm:.2f} mm, {teapot_deg:.2f} deg "
+          "from the script's")
     key = next(lt for lt in made.lights if lt.path == KEY)
     angle = np.degrees(np.arccos(np.clip(np.dot(key.direction, truth_key.direction), -1, 1)))
     assert angle < DIRECTION_TOLERANCE_DEG, angle

@@ -45,7 +45,7 @@ def shot(tmp_path):
 
 @pytest.fixture
 def client(shot):
-    with TestClient(create_app(str(shot), TOKEN)) as c:
+    with TestClient(create_app(str(shot), TOKEN, auto_preview=False)) as c:
         yield c
 
 

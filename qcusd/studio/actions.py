@@ -8,9 +8,13 @@ restores the file's bytes from before the edit: the stack holds one snapshot per
 
 from __future__ import annotations
 
+import contextlib
+import io
+import json
 import math
 import os
 import shlex
+import threading
 from dataclasses import dataclass, field
 
 from ..exceptions import QcusdError, StudioError
@@ -287,7 +291,117 @@ def polygon_mask(session: Session, params: dict) -> dict:
     return session.run("polygon mask", line, edit)
 
 
+# ------------------------------------------------------------------------------------------
+# camera, ground plane, placement: the commands qcusd camera, proxy plane, place
+# ------------------------------------------------------------------------------------------
+
+_STDOUT = threading.Lock()  # the commands print their --json report; one edit at a time
+
+
+def run_command(session: Session, argv: list[str]) -> dict:
+    """Run a shot-editing subcommand as the console tool parses it (its own parser, its own
+    ``run``), with ``--json``, and return its JSON report. ``SHOT`` in ``argv`` is the shot."""
+    from ..cli import build_parser
+
+    real = [session.shot_path if a == "SHOT" else a for a in argv] + ["--json"]
+    out, err = io.StringIO(), io.StringIO()
+    with _STDOUT, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            args = build_parser().parse_args(real)
+        except SystemExit:  # a usage error: the parser's one 'qcusd: error:' line
+            line = next((t for t in err.getvalue().splitlines() if t.startswith("qcusd: error: ")), "bad arguments")
+            raise StudioError(f"{argv[0]}: {line.removeprefix('qcusd: error: ')}") from None
+        args.func(args)
+    text = out.getvalue()
+    return json.loads(text[text.index("{"):]) if "{" in text else {}
+
+
+def _opt(name: str, value: str) -> list[str]:
+    """``--name value``, or ``--name=value`` when the value starts with '-' (argparse would
+    take it for an option)."""
+    return [f"{name}={value}"] if value.startswith("-") else [name, value]
+
+
+def _num(params, key, what=None, *, positive=False, default=None):
+    v = params.get(key, default)
+    if v is None:
+        return None
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        raise StudioError(f"{what or key}: expected a number") from None
+    if not math.isfinite(v) or (positive and not v > 0):
+        raise StudioError(f"{what or key}: expected a finite number{' > 0' if positive else ''}")
+    return v
+
+
+def camera(session: Session, params: dict) -> dict:
+    """The plate camera from pinhole intrinsics (fx, fy, cx, cy in pixels)."""
+    fx = _num(params, "fx", positive=True)
+    if fx is None:
+        raise StudioError("fx: expected the focal length in pixels")
+    fy = _num(params, "fy", positive=True)
+    cx, cy = _num(params, "cx"), _num(params, "cy")
+    if cx is None or cy is None:
+        raise StudioError("cx, cy: expected the principal point in pixels")
+    argv = ["camera", "SHOT", "--fx", f"{fx:g}"] + (["--fy", f"{fy:g}"] if fy is not None else []) + \
+        _opt("--cx", f"{cx:g}") + _opt("--cy", f"{cy:g}")
+    return session.run("camera", argv, lambda: run_command(session, argv))
+
+
+def plane(session: Session, params: dict) -> dict:
+    """The ground plane fitted to the depth map in a dragged rectangle, or through 3 clicks."""
+    name = _name(params.get("name", "Ground"), "name")
+    argv = ["proxy", "plane", "SHOT", "--name", name]
+    if params.get("region") is not None:
+        r = params["region"]
+        if not isinstance(r, list) or len(r) != 4:
+            raise StudioError("region: expected [x0, y0, x1, y1] plate pixels")
+        x0, y0, x1, y1 = (int(round(_num({"v": v}, "v", "region"))) for v in r)
+        x0, x1 = sorted((x0, x1))
+        y0, y1 = sorted((y0, y1))
+        if x1 - x0 < 2 or y1 - y0 < 2:
+            raise StudioError("region: expected a rectangle of a few pixels at least (drag it on the plate)")
+        argv += ["--region", f"{x0},{y0},{x1},{y1}"]
+    else:
+        pts = params.get("points")
+        if not isinstance(pts, list) or len(pts) != 3:
+            raise StudioError("points: expected 3 [x, y] pixels the plane passes through (or a region)")
+        xy3 = [_xy(p, "points") for p in pts]
+        if any(x < 0 or y < 0 for x, y in xy3):
+            raise StudioError("points: expected pixels on the plate (x, y >= 0)")
+        argv += ["--points", *[f"{x:g},{y:g}" for x, y in xy3]]
+    if params.get("shadow_model"):
+        argv += ["--shadow-model", _name(params["shadow_model"], "shadow_model")]
+    return session.run("ground plane", argv, lambda: run_command(session, argv))
+
+
+def place(session: Session, params: dict) -> dict:
+    """Stand the CG object on the surface seen at the clicked pixel (drag: again at the new
+    pixel; scroll: a new yaw)."""
+    obj = _name(params.get("object"), "object")
+    x, y = _xy(params.get("xy"), "xy")
+    argv = ["place", "SHOT", obj, *_opt("--at", f"{x:g},{y:g}")]
+    yaw = _num(params, "yaw", default=0.0)
+    if yaw:
+        argv += _opt("--yaw", f"{yaw:g}")
+    scale = _num(params, "scale", positive=True)
+    if scale is not None:
+        argv += ["--scale", f"{scale:g}"]
+    if params.get("on"):
+        argv += ["--on", _name(params["on"], "on")]
+    anchor = params.get("anchor", "bottom")
+    if anchor not in ("bottom", "origin"):
+        raise StudioError(f"anchor {anchor!r}: expected bottom (the bounding box's bottom centre) or origin")
+    if anchor != "bottom":
+        argv += ["--anchor", anchor]
+    return session.run("place", argv, lambda: run_command(session, argv))
+
+
 TOOLS = {
+    "camera": camera,
+    "plane": plane,
+    "place": place,
     "sample": sample,
     "light_fit": light_fit,
     "light_lines": light_lines,

@@ -19,6 +19,8 @@ import numpy as np
 #: the successive passes: (object samples per pixel, shadow samples, ambient samples); None
 #: keeps the shot's own (qc:render:spp, qc:render:shadowSamples, qc:render:aoSamples)
 STEPS = ((1, 16, 16), (4, 64, 32), (None, None, None))
+#: seconds after the last edit before the preview starts
+DEBOUNCE_S = 1.0
 
 
 def _aov_images(frame) -> dict[str, np.ndarray]:
@@ -117,7 +119,7 @@ def _worker(shot_path: str, steps, conn) -> None:
 class PreviewState:
     generation: int = 0
     spp: int = 0
-    status: str = "idle"  # idle | rendering | done | error | cancelled
+    status: str = "idle"  # idle | scheduled | rendering | done | error | cancelled
     images: dict = field(default_factory=dict)
     numbers: dict = field(default_factory=dict)
     error: str | None = None
@@ -133,6 +135,20 @@ class Preview:
         self._lock = threading.Lock()
         self._proc = None
         self._ctx = multiprocessing.get_context("spawn")  # no fork of a threaded server
+        self._timer = None
+
+    def schedule(self, delay: float = DEBOUNCE_S) -> None:
+        """Start a render ``delay`` seconds after the last call: a burst of edits (a drag, the
+        wheel, clicks in a row) starts one worker, not one each. The running render is stale
+        at once, so it is ended now."""
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
+            self._stop_locked()
+            self.state.status = "scheduled"
+            self._timer = threading.Timer(delay, self.start)
+            self._timer.daemon = True
+            self._timer.start()
 
     def start(self) -> int:
         """Cancel the running render (if any) and start one of the shot as it is now."""
@@ -184,6 +200,8 @@ class Preview:
 
     def stop(self) -> None:
         with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
             self._stop_locked()
 
     def status(self) -> dict:

@@ -46,9 +46,10 @@ class TokenMiddleware:
         await self.app(scope, receive, send)
 
 
-def create_app(shot_path: str, token: str, *, preview: Preview | None = None):
-    # (tests pass a Preview of one short pass; the command renders qcusd.studio.preview.STEPS)
-    """The studio's ASGI app for the shot at ``shot_path`` (its folder is the only one served)."""
+def create_app(shot_path: str, token: str, *, preview: Preview | None = None, auto_preview: bool = True):
+    """The studio's ASGI app for the shot at ``shot_path`` (its folder is the only one served).
+    ``preview``: the render worker (default: qcusd.studio.preview.STEPS); ``auto_preview``: every
+    edit starts a new preview (otherwise only the page's button does)."""
     from starlette.applications import Starlette
     from starlette.concurrency import run_in_threadpool
     from starlette.requests import Request
@@ -148,8 +149,8 @@ def create_app(shot_path: str, token: str, *, preview: Preview | None = None):
             done = await run_in_threadpool(actions.apply, session, name, params)
         except QcusdError as exc:
             return error(exc)
-        if name != "light_fit" and session.history:
-            preview.start()  # an edit: the running render is stale
+        if auto_preview and name != "light_fit" and session.history:
+            preview.schedule()  # an edit: the running render is stale
         return JSONResponse(json.loads(json.dumps(done, default=_jsonable)))
 
     async def undo(request: Request):
@@ -157,7 +158,8 @@ def create_app(shot_path: str, token: str, *, preview: Preview | None = None):
             done = await run_in_threadpool(session.undo)
         except QcusdError as exc:
             return error(exc)
-        preview.start()
+        if auto_preview:
+            preview.schedule()
         return JSONResponse(done)
 
     async def preview_start(request: Request):

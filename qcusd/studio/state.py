@@ -63,7 +63,10 @@ def shot_state(session) -> dict:
     return {
         "shot": session.shot_path,
         "plate": None if plate is None else {"width": plate.width, "height": plate.height},
-        "camera": None if shot.camera is None else {"projection": shot.camera.projection},
+        "camera": None if shot.camera is None else {
+            "projection": shot.camera.projection,
+            **({k: float(getattr(shot.camera, k)) for k in ("fx", "fy", "cx", "cy")}
+               if shot.camera.projection == "perspective" else {})},
         "lights": lights, "shadow_models": models, "proxies": proxies, "objects": objects,
         "problems": [str(p) for p in shot.problems.items[:20]],
         "history": [{"tool": e.tool, "command": e.command} for e in session.history],

@@ -11,6 +11,8 @@ const S = {
   model: null, combo: null, light: "Key",
   lines: [], pendingPoint: null, fit: null,
   ball: [], polygon: [], proxy: null,
+  planeName: "Ground", planePoints: [], planeRect: null, planeFit: null,
+  object: null, placeAt: null, yaw: 0, scale: null, anchor: "bottom", yawTimer: null,
   overlays: {}, aov: "comp", previewGen: 0, previewSpp: 0, polling: false,
   busy: 0,
 };
@@ -83,6 +85,7 @@ async function loadState() {
     fitView();
   }
   if (!S.model && st.shadow_models.length) S.model = st.shadow_models[0].path;
+  if (!S.object && st.objects.length) S.object = st.objects[0].path;
   if (!S.proxy && st.proxies.length) S.proxy = st.proxies[st.proxies.length - 1].path;
   $("#commands").textContent = st.history.map((h) => h.command).join("\n") || "(no edits yet)";
   renderOverlayList();
@@ -129,6 +132,26 @@ function renderToolOptions() {
     } else {
       h += `<div class="hint">click the ball's centre, then a point of its outline</div>`;
     }
+  } else if (S.tool === "camera") {
+    const v = (k, d) => `<label>${k} <input id="cam-${k}" type="text" size="8" value="${d}"></label> `;
+    const c = st.camera && st.camera.fx ? st.camera : { fx: "", fy: "", cx: S.W / 2, cy: S.H / 2 };
+    h += `<h3>Plate camera (pixels)</h3>` + v("fx", c.fx) + v("fy", c.fy) + "<br>" + v("cx", c.cx) + v("cy", c.cy) +
+      `<div class="hint">pinhole intrinsics, pixel centres at +0.5 (fy empty: = fx)</div>` +
+      `<button id="apply-camera">Write camera</button>`;
+  } else if (S.tool === "plane") {
+    h += `<h3>Ground plane</h3><label>name <input id="plane-name" type="text" value="${S.planeName}"></label>` +
+      `<br><label>shadow model <select id="plane-model"><option></option>` +
+      st.shadow_models.map((m) => `<option ${m.path === S.model ? "selected" : ""}>${m.path}</option>`).join("") +
+      `</select></label><div class="hint">drag a rectangle of ground (fitted to the depth map, RANSAC), or click 3 points on it</div>` +
+      `<div id="plane-info" class="fit">${planeText()}</div>`;
+  } else if (S.tool === "place") {
+    h += `<h3>Place</h3><select id="object-select">` +
+      st.objects.map((o) => `<option ${o.path === S.object ? "selected" : ""}>${o.path}</option>`).join("") +
+      `</select><br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
+      ` <label>stands on its <select id="place-anchor">` +
+      ["bottom", "origin"].map((a) => `<option ${a === S.anchor ? "selected" : ""}>${a}</option>`).join("") +
+      `</select></label><br><label>yaw <input id="place-yaw" type="text" size="5" value="${S.yaw}">°</label><div class="hint">click a surface to stand the object there; drag to move; scroll to rotate (15° a step)</div>` +
+      `<div id="place-info" class="fit">${S.placeInfo || ""}</div>`;
   } else if (S.tool === "polygon") {
     h += `<h3>Proxy</h3><select id="proxy-select">` +
       st.proxies.map((p) => `<option ${p.path === S.proxy ? "selected" : ""}>${p.path}</option>`).join("") +
@@ -146,6 +169,12 @@ function renderToolOptions() {
   on("#apply-lines", "click", applyLines);
   on("#clear-lines", "click", () => { S.lines = []; S.fit = null; renderToolOptions(); drawMarks(); });
   on("#apply-polygon", "click", applyPolygon);
+  on("#apply-camera", "click", applyCamera);
+  on("#plane-name", "change", (e) => { S.planeName = e.target.value; });
+  on("#object-select", "change", (e) => { S.object = e.target.value; });
+  on("#place-scale", "change", (e) => { S.scale = e.target.value ? +e.target.value : null; });
+  on("#place-anchor", "change", (e) => { S.anchor = e.target.value; });
+  on("#place-yaw", "change", (e) => { S.yaw = +e.target.value || 0; if (S.placeAt) applyPlace().catch(() => {}); });
   on("#clear-polygon", "click", () => { S.polygon = []; renderToolOptions(); drawMarks(); });
   el.querySelectorAll(".combo").forEach((c) => c.addEventListener("click", () => {
     S.combo = c.dataset.combo; renderToolOptions();
@@ -162,6 +191,17 @@ function fitText() {
     t += `<br>converging residual ${r.residual_converging_px.toFixed(2)} px`;
   t += `<br>direction (world) ${f.direction_world.map((v) => v.toFixed(3)).join(", ")}`;
   if (f.elevation_deg !== null) t += `<br>elevation over the ground ${f.elevation_deg.toFixed(1)}°`;
+  return t;
+}
+
+function planeText() {
+  const f = S.planeFit;
+  if (!f) return "";
+  let t = `normal ${f.normal.map((v) => v.toFixed(4)).join(", ")}<br>${f.points} points`;
+  if (f.inlier_fraction !== undefined && f.inlier_fraction !== null)
+    t += `, inliers ${(100 * f.inlier_fraction).toFixed(1)} %`;
+  if (f.rms_mm !== undefined && f.rms_mm !== null) t += `, RMS ${f.rms_mm.toFixed(2)} mm`;
+  if (f.camera_height !== undefined) t += `<br>camera ${f.camera_height.toFixed(3)} above it`;
   return t;
 }
 
@@ -226,15 +266,27 @@ function drawMarks() {
   }
   if (S.tool === "lines") {
     for (const [o, s] of S.lines) {
-      svg.appendChild(el("line", { x1: o[0] + .5, y1: o[1] + .5, x2: s[0] + .5, y2: s[1] + .5 }));
-      svg.appendChild(el("circle", { class: "dot", cx: o[0] + .5, cy: o[1] + .5, r: 2 }));
+      svg.appendChild(el("line", { x1: o[0], y1: o[1], x2: s[0], y2: s[1] }));
+      svg.appendChild(el("circle", { class: "dot", cx: o[0], cy: o[1], r: 2 }));
     }
-    if (S.pendingPoint) svg.appendChild(el("circle", { class: "dot", cx: S.pendingPoint[0] + .5, cy: S.pendingPoint[1] + .5, r: 3 }));
+    if (S.pendingPoint) svg.appendChild(el("circle", { class: "dot", cx: S.pendingPoint[0], cy: S.pendingPoint[1], r: 3 }));
   }
   if (S.tool === "ball" && S.ball.length) {
     const [c, r] = S.ball;
     svg.appendChild(el("circle", { class: "dot", cx: c[0], cy: c[1], r: 2 }));
     if (r) svg.appendChild(el("circle", { cx: c[0], cy: c[1], r: Math.hypot(r[0] - c[0], r[1] - c[1]) }));
+  }
+  if (S.tool === "plane") {
+    if (S.planeRect) {
+      const [x0, y0, x1, y1] = S.planeRect;
+      svg.appendChild(el("rect", { class: "kernel", x: Math.min(x0, x1), y: Math.min(y0, y1),
+        width: Math.abs(x1 - x0), height: Math.abs(y1 - y0) }));
+    }
+    for (const p of S.planePoints) svg.appendChild(el("circle", { class: "dot", cx: p[0], cy: p[1], r: 3 }));
+  }
+  if (S.tool === "place" && S.placeAt) {
+    svg.appendChild(el("circle", { cx: S.placeAt[0], cy: S.placeAt[1], r: 6 }));
+    svg.appendChild(el("text", { x: S.placeAt[0] + 10, y: S.placeAt[1] - 10 }, `yaw ${S.yaw}°`));
   }
   if (S.tool === "polygon" && S.polygon.length)
     svg.appendChild(el("polyline", { points: S.polygon.map((p) => p.join(",")).join(" ") }));
@@ -270,8 +322,8 @@ async function click(x, y, ev) {
   } else if (S.tool === "ambient") {
     await run("sample", { model: S.model, combo: "ambient", xy: [ix, iy] });
   } else if (S.tool === "lines") {
-    // pixel-index coordinates: the centre of pixel i is i (as qcusd lights --pairs reads them)
-    const p = [Math.round((x - .5) * 10) / 10, Math.round((y - .5) * 10) / 10];
+    // plate coordinates as qcusd reads them: pixel i spans [i, i + 1), its centre at i + 0.5
+    const p = [Math.round(x * 10) / 10, Math.round(y * 10) / 10];
     if (!S.pendingPoint) S.pendingPoint = p;
     else { S.lines.push([S.pendingPoint, p]); S.pendingPoint = null; await liveFit(); }
     renderToolOptions(); drawMarks();
@@ -281,10 +333,62 @@ async function click(x, y, ev) {
       S.ball.push([x, y]); drawMarks();
       await run("chrome_ball", { light: S.light, centre: S.ball[0], rim: S.ball[1] });
     }
+  } else if (S.tool === "camera") {
+    const v = (k, d) => `<label>${k} <input id="cam-${k}" type="text" size="8" value="${d}"></label> `;
+    const c = st.camera && st.camera.fx ? st.camera : { fx: "", fy: "", cx: S.W / 2, cy: S.H / 2 };
+    h += `<h3>Plate camera (pixels)</h3>` + v("fx", c.fx) + v("fy", c.fy) + "<br>" + v("cx", c.cx) + v("cy", c.cy) +
+      `<div class="hint">pinhole intrinsics, pixel centres at +0.5 (fy empty: = fx)</div>` +
+      `<button id="apply-camera">Write camera</button>`;
+  } else if (S.tool === "plane") {
+    h += `<h3>Ground plane</h3><label>name <input id="plane-name" type="text" value="${S.planeName}"></label>` +
+      `<br><label>shadow model <select id="plane-model"><option></option>` +
+      st.shadow_models.map((m) => `<option ${m.path === S.model ? "selected" : ""}>${m.path}</option>`).join("") +
+      `</select></label><div class="hint">drag a rectangle of ground (fitted to the depth map, RANSAC), or click 3 points on it</div>` +
+      `<div id="plane-info" class="fit">${planeText()}</div>`;
+  } else if (S.tool === "place") {
+    h += `<h3>Place</h3><select id="object-select">` +
+      st.objects.map((o) => `<option ${o.path === S.object ? "selected" : ""}>${o.path}</option>`).join("") +
+      `</select><br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
+      ` <label>stands on its <select id="place-anchor">` +
+      ["bottom", "origin"].map((a) => `<option ${a === S.anchor ? "selected" : ""}>${a}</option>`).join("") +
+      `</select></label><br><label>yaw <input id="place-yaw" type="text" size="5" value="${S.yaw}">°</label><div class="hint">click a surface to stand the object there; drag to move; scroll to rotate (15° a step)</div>` +
+      `<div id="place-info" class="fit">${S.placeInfo || ""}</div>`;
+  } else if (S.tool === "plane") {
+    S.planePoints.push([Math.round(x * 10) / 10, Math.round(y * 10) / 10]);
+    drawMarks();
+    if (S.planePoints.length === 3) await applyPlane({ points: S.planePoints });
   } else if (S.tool === "polygon") {
     S.polygon.push([+x.toFixed(1), +y.toFixed(1)]);
     renderToolOptions(); drawMarks();
   }
+}
+
+async function applyCamera() {
+  const g = (k) => { const v = $("#cam-" + k).value.trim(); return v === "" ? null : +v; };
+  await run("camera", { fx: g("fx"), fy: g("fy"), cx: g("cx"), cy: g("cy") });
+}
+
+async function applyPlane(params) {
+  const sm = $("#plane-model") ? $("#plane-model").value : "";
+  try {
+    const d = await run("plane", Object.assign({ name: S.planeName, shadow_model: sm || null }, params));
+    S.planeFit = d.result.fit;
+  } catch (e) { S.planeFit = null; }
+  S.planePoints = []; S.planeRect = null;
+  renderToolOptions(); drawMarks();
+}
+
+async function applyPlace() {
+  if (!S.placeAt || !S.object) return;
+  const params = { object: S.object, xy: S.placeAt.map((v) => Math.round(v * 10) / 10), yaw: S.yaw, scale: S.scale,
+    anchor: S.anchor };
+  const key = JSON.stringify(params);
+  if (key === S.lastPlace) return;  // the same placement again (a second change event): no new edit
+  S.lastPlace = key;
+  const d = await run("place", params);
+  const r = d.result;
+  S.placeInfo = `on ${r.on}<br>point ${r.point.map((v) => v.toFixed(3)).join(", ")}<br>scale ${r.scale.toPrecision(4)}`;
+  renderToolOptions(); drawMarks();
 }
 
 async function liveFit() {
@@ -339,7 +443,7 @@ async function pollPreview() {
         drawOverlays();
         $("#numbers").textContent = numbersText(p.numbers);
       }
-      if (p.status !== "rendering") break;
+      if (p.status !== "rendering" && p.status !== "scheduled") break;
       await new Promise((r) => setTimeout(r, 700));
     }
   } finally { S.polling = false; }
@@ -387,6 +491,14 @@ function wire() {
   let drag = null;
   vp.addEventListener("wheel", (e) => {
     e.preventDefault();
+    if (S.tool === "place" && S.placeAt && !e.ctrlKey) {  // scroll rotates the placed object
+      S.yaw = ((S.yaw + (e.deltaY > 0 ? -15 : 15)) % 360 + 360) % 360;
+      if (S.yaw > 180) S.yaw -= 360;
+      drawMarks(); const y = $("#place-yaw"); if (y) y.value = S.yaw;
+      clearTimeout(S.yawTimer);
+      S.yawTimer = setTimeout(() => applyPlace().catch(() => {}), 350);
+      return;
+    }
     const r = vp.getBoundingClientRect();
     const mx = e.clientX - r.left, my = e.clientY - r.top;
     const f = Math.exp(-e.deltaY * 0.0015);
@@ -394,20 +506,50 @@ function wire() {
     v.x = mx - (mx - v.x) * f; v.y = my - (my - v.y) * f; v.s *= f;
     applyView();
   }, { passive: false });
+  let tdrag = null;  // a drag of a tool: the ground plane's rectangle, the placed object
   vp.addEventListener("mousedown", (e) => {
+    if ((S.tool === "plane" || S.tool === "place") && e.button === 0 && !e.shiftKey) {
+      const p = clientToPlate(e.clientX, e.clientY);
+      tdrag = { start: p, cx: e.clientX, cy: e.clientY, moved: false };
+      e.preventDefault();
+      return;
+    }
     if (S.tool === "pan" || e.button === 1 || e.shiftKey) {
       drag = { x: e.clientX, y: e.clientY, vx: S.view.x, vy: S.view.y, moved: false };
       e.preventDefault();
     }
   });
   window.addEventListener("mousemove", (e) => {
+    if (tdrag) {
+      if (Math.hypot(e.clientX - tdrag.cx, e.clientY - tdrag.cy) > 4) tdrag.moved = true;
+      if (!tdrag.moved) return;
+      const p = clientToPlate(e.clientX, e.clientY);
+      if (S.tool === "plane") S.planeRect = [tdrag.start[0], tdrag.start[1], p[0], p[1]];
+      else S.placeAt = p;
+      drawMarks();
+      return;
+    }
     if (!drag) return;
     S.view.x = drag.vx + e.clientX - drag.x; S.view.y = drag.vy + e.clientY - drag.y;
     drag.moved = true; applyView();
   });
-  window.addEventListener("mouseup", () => { drag = null; });
+  window.addEventListener("mouseup", (e) => {
+    drag = null;
+    if (!tdrag) return;
+    const t = tdrag; tdrag = null;
+    const p = clientToPlate(e.clientX, e.clientY);
+    if (S.tool === "plane" && t.moved) {
+      const r = [t.start[0], t.start[1], p[0], p[1]].map(Math.round);
+      applyPlane({ region: r }).catch(() => {});
+    } else if (S.tool === "place") {
+      S.placeAt = t.moved ? p : t.start;  // a click places, a drag moves
+      applyPlace().catch(() => {});
+    } else if (S.tool === "plane") {
+      click(t.start[0], t.start[1]).catch(() => {});
+    }
+  });
   vp.addEventListener("click", (e) => {
-    if (S.tool === "pan" || e.shiftKey) return;
+    if (S.tool === "pan" || S.tool === "plane" || S.tool === "place" || e.shiftKey) return;
     const [x, y] = clientToPlate(e.clientX, e.clientY);
     click(x, y, e).catch(() => {});
   });
