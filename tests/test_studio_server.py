@@ -298,3 +298,39 @@ def test_the_ambient_pixel_alone_keeps_the_sampled_colours(client, shot):
     after = read_shot(str(shot)).shadow_models[0]
     assert np.array_equal(after.colors, before)
     assert "qc:ambientPixel = (700, 450)" in shot.read_text()
+
+
+@pytest.mark.parametrize("tool,params,expect", [
+    ("camera", {"fx": 921, "cx": 642, "cy": 359}, "qcusd camera shot.usda --fx 921 --cx 642 --cy 359"),
+    ("plane", {"name": "Sheet", "region": [150, 120, 1250, 715], "shadow_model": "/World/ShadowModels/Sheet"},
+     "qcusd proxy plane shot.usda --name Sheet --region 150,120,1250,715 --shadow-model /World/ShadowModels/Sheet"),
+    ("plane", {"name": "Three", "points": [[600, 600], [900, 650], [400, 700]]},
+     "qcusd proxy plane shot.usda --name Three --points 600,600 900,650 400,700"),
+    ("place", {"object": "/World/CG/Teapot", "xy": [545, 250], "yaw": -100, "scale": 0.5, "anchor": "origin"},
+     "qcusd place shot.usda /World/CG/Teapot --at 545,250 --yaw=-100 --scale 0.5 --anchor origin"),
+])
+def test_authoring_tools_are_their_command_lines(client, shot, tmp_path, tool, params, expect):
+    """Camera, ground plane and placement: the page's edit and the printed command line, run on a
+    copy, give byte-identical shot files."""
+    twin = tmp_path / "twin"
+    shutil.copytree(shot.parent, twin / "cleargrasp_table")
+    os.symlink(shot.parent.parent / "_assets", twin / "_assets")
+    done = client.post(f"/api/tool/{tool}", headers=H, json=params)
+    assert done.status_code == 200, done.text
+    assert done.json()["command"] == expect
+    argv = shlex.split(expect)[1:]
+    argv[argv.index("shot.usda")] = str(twin / "cleargrasp_table" / "shot.usda")
+    assert main(argv) == 0
+    assert (twin / "cleargrasp_table" / "shot.usda").read_bytes() == shot.read_bytes()
+
+
+def test_authoring_tools_bad_input_is_one_line(client, shot):
+    before = shot.read_bytes()
+    for tool, params in [("place", {"object": "/World/CG/Teapot", "xy": [-5, 10]}),
+                         ("place", {"object": "/World/CG/Teapot", "xy": [5, 10], "anchor": "top"}),
+                         ("plane", {"name": "P", "points": [[600, 600], [900, 650]]}),
+                         ("plane", {"name": "P", "region": [5, 5, 6, 6]}),
+                         ("camera", {"fx": 0, "cx": 1, "cy": 1})]:
+        r = client.post(f"/api/tool/{tool}", headers=H, json=params)
+        assert r.status_code == 400 and "\n" not in r.json()["error"], (tool, r.text)
+    assert shot.read_bytes() == before

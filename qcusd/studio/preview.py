@@ -145,7 +145,7 @@ class Preview:
             if self._timer is not None:
                 self._timer.cancel()
             self._stop_locked()
-            self.state.status = "scheduled"
+            self.state.status, self.state.error = "scheduled", None
             self._timer = threading.Timer(delay, self.start)
             self._timer.daemon = True
             self._timer.start()

@@ -451,12 +451,15 @@ async function pollPreview() {
 
 function numbersText(n) {
   if (!n || n.total_pixels === undefined) return "";
-  const lines = [`changed region: ${n.changed_pixels} of ${n.total_pixels} px`];
+  const f = (v) => Array.isArray(v) ? "(" + v.map((x) => (+x).toFixed(3)).join(", ") + ")" : (+v).toFixed(4);
+  const lines = [`changed region: ${n.changed_pixels} of ${n.total_pixels} px ` +
+    `(${(100 * n.changed_pixels / n.total_pixels).toFixed(1)} %)`];
   const a = n.proportionality_outside;
-  if (a) lines.push("(a) proportionality outside: " + JSON.stringify(a));
-  if (Array.isArray(n.shadow_ratios)) for (const r of n.shadow_ratios)
-    lines.push("(b) " + JSON.stringify(r));
-  else if (n.shadow_ratios) lines.push("(b) " + n.shadow_ratios);
+  if (a) lines.push(`(a) composite/plate outside it: R ${f(a.R)} G ${f(a.G)} B ${f(a.B)} (must be 1)`);
+  if (Array.isArray(n.shadow_ratios)) for (const r of n.shadow_ratios) {
+    lines.push(`(b) ${r.shadow_model} ${r.combination}: new shadow ${f(r.ratio)} over ${r.pixels} px`);
+    if (r.plate_ratio) lines.push(`    the plate's real shadows ${f(r.plate_ratio)}; difference ${f(r.mean_difference)}`);
+  } else if (n.shadow_ratios) lines.push("(b) " + n.shadow_ratios);
   return lines.join("\n");
 }
 
@@ -470,6 +473,8 @@ function showPreview() {
 function applySlider() {
   const v = +$("#slider").value;  // 100: all after (the preview), 0: all before (the plate)
   $("#after").style.clipPath = `inset(0 ${100 - v}% 0 0)`;
+  $("#divider").style.left = (v / 100 * S.W) + "px";
+  $("#divider").style.display = S.previewSpp && v > 0 && v < 100 ? "block" : "none";
 }
 
 // ---------------------------------------------------------------- events
