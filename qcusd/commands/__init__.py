@@ -5,5 +5,5 @@ function ``(args) -> int``. :data:`COMMANDS` lists them in ``--help`` order; add
 is one module and one entry here.
 """
 
-COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "camera", "proxy", "place", "report", "env",
-            "nuke", "studio")
+COMMANDS = ("check", "render", "eval", "sample", "lights", "material", "camera", "proxy", "place", "shadows",
+            "report", "env", "nuke", "studio")
