@@ -234,6 +234,12 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
         page.wait_for_function("document.querySelector('#fit-info').textContent.includes('elevation')")
         fit_text = page.inner_text("#fit-info")
         assert "parallel residual" in fit_text and "elevation over the ground" in fit_text
+        # the occluders are off the depth proxy (no 3-D fit) and the two 2-D fits explain the
+        # clicks equally well, 48° apart: the page says so, and the user picks the converging one
+        # (the lines meet in a vanishing point above the frame, as a near lamp's do)
+        assert "equally well" in fit_text
+        page.select_option("#hypothesis", "converging")
+        page.wait_for_function("document.querySelector('#fit-info').textContent.includes('hypothesis: converging')")
         page.click("#fit")  # the whole plate, to show the lines
         snap(page, "light-from-lines.png")
         page.click("#apply-lines")

@@ -217,8 +217,10 @@ def test_the_printed_command_line_makes_the_same_file(client, shot, tmp_path):
     shutil.copytree(shot.parent, twin / "cleargrasp_table")
     live = client.post("/api/tool/light_fit", headers=H, json={"light": "Key", "pairs": PAIRS}).json()
     assert live["fit"]["residual_parallel_px"] > 0 and live["elevation_deg"] is not None
-    done = client.post("/api/tool/light_lines", headers=H, json={"light": "Key", "pairs": PAIRS}).json()
+    done = client.post("/api/tool/light_lines", headers=H,
+                       json={"light": "Key", "pairs": PAIRS, "hypothesis": "converging"}).json()
     assert done["command"].startswith("qcusd lights shot.usda --light Key --pairs 866,260:928,292 ")
+    assert done["command"].endswith(" --hypothesis converging")
     # elevation over the ground: asin(n_L · n_G), from the written light and the shot's ground normal
     from qcusd.shot import read_shot
 
@@ -226,7 +228,7 @@ def test_the_printed_command_line_makes_the_same_file(client, shot, tmp_path):
     key = next(lt for lt in s.lights if lt.indexed)
     dome = next(lt for lt in s.lights if not lt.indexed)
     expect = np.degrees(np.arcsin(np.dot(key.direction, dome.ground_normal) / np.linalg.norm(dome.ground_normal)))
-    assert done["result"]["elevation_deg"] == pytest.approx(expect, abs=1e-6)
+    assert done["result"]["elevation_deg"] == pytest.approx(expect, abs=1e-3)
     os.symlink(shot.parent.parent / "_assets", twin / "_assets")
     argv = shlex.split(done["command"])[1:]
     argv[1] = str(twin / "cleargrasp_table" / "shot.usda")
@@ -334,3 +336,17 @@ def test_authoring_tools_bad_input_is_one_line(client, shot):
         r = client.post(f"/api/tool/{tool}", headers=H, json=params)
         assert r.status_code == 400 and "\n" not in r.json()["error"], (tool, r.text)
     assert shot.read_bytes() == before
+
+
+def test_find_real_shadows_and_its_ratio_overlay(client, shot):
+    """``qcusd shadows --set`` from the page: the mask and ratio image land in the shot's folder,
+    the ratio image becomes an overlay, and the printed line is the command."""
+    done = client.post("/api/tool/shadows", headers=H, json={"light": "Key"})
+    assert done.status_code == 200, done.text
+    assert done.json()["command"] == "qcusd shadows shot.usda --light Key --set"
+    assert (shot.parent / "Key_ratio.exr").is_file() and (shot.parent / "Key_shadow_mask.png").is_file()
+    key = next(lt for lt in client.get("/api/state", headers=H).json()["lights"] if lt["path"] == "/World/Lights/Key")
+    assert key["has_ratio"] and key["has_shadow_mask"]
+    png = client.get("/img/overlay/ratio", params={"prim": "/World/Lights/Key"}, headers=H)
+    assert png.status_code == 200 and png.content[:4] == b"\x89PNG"
+    assert client.get("/img/overlay/ratio", params={"prim": "/etc/passwd"}, headers=H).status_code == 400

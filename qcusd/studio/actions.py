@@ -193,17 +193,37 @@ def _pair_text(p) -> str:
     return f"{x0:g},{y0:g}:{x1:g},{y1:g}"
 
 
+def _hypothesis(params) -> str | None:
+    h = params.get("hypothesis") or None
+    if h not in (None, "parallel", "converging"):
+        raise StudioError(f"hypothesis {h!r}: expected parallel, converging or none (chosen by residual)")
+    return h
+
+
+def _elevation(report: dict) -> float | None:
+    """The chosen direction's elevation over the ground, as ``qcusd lights`` reports it."""
+    o = report.get("orientation") or {}
+    chosen = o.get(report.get("hypothesis") or "") or o.get("3d") or o.get("light")
+    if isinstance(chosen, dict) and "elevation_deg" in chosen:
+        return float(chosen["elevation_deg"])
+    return o.get("elevation_deg")
+
+
 def light_fit(session: Session, params: dict) -> dict:
     """The live fit while lines are drawn: ``qcusd lights --dry-run``'s report (residuals of
-    both hypotheses, the chosen one, the direction), and its elevation over the ground."""
+    both hypotheses, the chosen one, why not 3-D, the direction and its elevation and azimuth
+    over the ground)."""
     from ..lights import reconstruct
 
     light = _name(params.get("light", "Key"), "light")
     pairs = _pairs(params)
-    report = reconstruct.run_lights(session.shot_path, light=light, pairs=pairs, dry_run=True, pairs_given=True)
-    report["elevation_deg"] = elevation(session.shot_path, report["direction_world"])
+    hyp = _hypothesis(params)
+    report = reconstruct.run_lights(session.shot_path, light=light, pairs=pairs, hypothesis=hyp, dry_run=True,
+                                    pairs_given=True)
+    report["elevation_deg"] = _elevation(report)
     report["command"] = ("qcusd lights " + session.shot_arg + f" --light {shlex.quote(light)} --pairs "
-                         + " ".join(_pair_text(p) for p in pairs) + " --dry-run")
+                         + " ".join(_pair_text(p) for p in pairs) + (f" --hypothesis {hyp}" if hyp else "")
+                         + " --dry-run")
     return report
 
 
@@ -212,10 +232,12 @@ def light_lines(session: Session, params: dict) -> dict:
 
     light = _name(params.get("light", "Key"), "light")
     pairs = _pairs(params)
-    argv = ["lights", "SHOT", "--light", light, "--pairs", *[_pair_text(p) for p in pairs]]
+    hyp = _hypothesis(params)
+    argv = ["lights", "SHOT", "--light", light, "--pairs", *[_pair_text(p) for p in pairs]] + \
+        (["--hypothesis", hyp] if hyp else [])
     done = session.run("light from lines", argv, lambda: reconstruct.run_lights(
-        session.shot_path, light=light, pairs=pairs, pairs_given=True))
-    done["result"]["elevation_deg"] = elevation(session.shot_path, done["result"]["direction_world"])
+        session.shot_path, light=light, pairs=pairs, hypothesis=hyp, pairs_given=True))
+    done["result"]["elevation_deg"] = _elevation(done["result"])
     return done
 
 
@@ -239,23 +261,6 @@ def chrome_ball(session: Session, params: dict) -> dict:
             f"{cx:g},{cy:g},{r:.2f}"]
     return session.run("chrome ball", argv, lambda: reconstruct.run_lights(
         session.shot_path, light=light, chrome_ball=plate.path, ball_circle=circle))
-
-
-def elevation(shot_path: str, direction_world) -> float | None:
-    """The light's elevation over the ground, in degrees: asin(n_L · n_G) with the DomeLight's
-    ``qc:light:groundNormal`` (Ch. 8.3's ground); None without a hemispherical light."""
-    import numpy as np
-
-    from ..shot import read_shot
-
-    shot = read_shot(shot_path)
-    domes = [lt for lt in shot.lights if not lt.indexed]
-    if not domes or direction_world is None:
-        return None
-    n = np.asarray(domes[0].ground_normal, float)
-    d = np.asarray(direction_world, float)
-    s = float(np.dot(n, d) / (np.linalg.norm(n) * np.linalg.norm(d)))
-    return math.degrees(math.asin(max(-1.0, min(1.0, s))))
 
 
 # ------------------------------------------------------------------------------------------
@@ -398,7 +403,17 @@ def place(session: Session, params: dict) -> dict:
     return session.run("place", argv, lambda: run_command(session, argv))
 
 
+def shadows(session: Session, params: dict) -> dict:
+    """Find a light's real shadows in the plate (``qcusd shadows --set``): a candidate mask and
+    the brightness-ratio image, written beside the shot, the mask set as the light's
+    qc:light:shadowMask (undo restores the shot file; the two images stay)."""
+    light = _name(params.get("light"), "light")
+    argv = ["shadows", "SHOT", "--light", light, "--set"]
+    return session.run("real shadows", argv, lambda: run_command(session, argv))
+
+
 TOOLS = {
+    "shadows": shadows,
     "camera": camera,
     "plane": plane,
     "place": place,

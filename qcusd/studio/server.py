@@ -125,11 +125,19 @@ def create_app(shot_path: str, token: str, *, preview: Preview | None = None, au
             mask = next((lt.shadow_mask for lt in shot.lights if lt.path == prim), None)
             mask = None if mask is None else 1.0 - mask  # tinted where the plate is in shadow
             tint = "shadow"
+        elif kind == "ratio":
+            from ..imageio import read_channel
+            from .state import ratio_file
+
+            if not any(lt.path == prim for lt in shot.lights):
+                raise StudioError(f"overlay ratio: {prim!r} is not a light of the shot")
+            path = security.inside(session.folder, ratio_file(prim), what="ratio image")
+            return images.png_bytes(images.ratio_image(read_channel(path, ("Y", "R")))) if os.path.isfile(path) else None
         elif kind == "region":
             mask = next((m.region for m in shot.shadow_models if m.path == prim), None)
             tint = "region"
         else:
-            raise StudioError(f"overlay {kind!r}: expected proxy, shadow or region")
+            raise StudioError(f"overlay {kind!r}: expected proxy, shadow, ratio or region")
         return None if mask is None else images.png_bytes(images.tint(mask, tint))
 
     async def overlay(request: Request):

@@ -4,9 +4,16 @@ reader (the same values ``qcusd check`` sees)."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..sample import combo_label
+
+
+def ratio_file(light_path: str) -> str:
+    """The name ``qcusd shadows`` gives a light's ratio image (its default, beside the shot)."""
+    return f"{light_path.rsplit('/', 1)[-1]}_ratio.exr"
 
 
 def _vec(v) -> list | None:
@@ -54,7 +61,9 @@ def shot_state(session) -> dict:
         })
     lights = [{"path": lt.path, "kind": str(getattr(lt.kind, "value", lt.kind)), "index": lt.index,
                "direction": _vec(lt.direction), "angle": float(lt.angle),
-               "has_shadow_mask": lt.shadow_mask is not None}
+               "has_shadow_mask": lt.shadow_mask is not None,
+               # the brightness-ratio image qcusd shadows writes beside the shot, when there is one
+               "has_ratio": os.path.isfile(os.path.join(session.folder, ratio_file(lt.path)))}
               for lt in shot.lights]
     proxies = [{"path": p.path, "kind": p.kind, "layer": p.layer, "has_mask": p.mask is not None}
                for p in shot.proxies]

@@ -9,7 +9,7 @@ const S = {
   view: { s: 1, x: 0, y: 0 },
   tool: "pan",
   model: null, combo: null, light: "Key",
-  lines: [], pendingPoint: null, fit: null,
+  lines: [], pendingPoint: null, fit: null, hypothesis: "",
   ball: [], polygon: [], proxy: null,
   planeName: "Ground", planePoints: [], planeRect: null, planeFit: null,
   object: null, placeAt: null, yaw: 0, scale: null, anchor: "bottom", yawTimer: null,
@@ -126,9 +126,13 @@ function renderToolOptions() {
     h += `<h3>Light</h3><input id="light-name" type="text" value="${S.light}">`;
     if (S.tool === "lines") {
       h += `<div class="hint">click an occluder point, then where its shadow falls; ${S.lines.length} line(s)</div>`;
+      h += `<label>hypothesis <select id="hypothesis">` + ["", "parallel", "converging"].map((k) =>
+        `<option value="${k}" ${k === S.hypothesis ? "selected" : ""}>${k || "by residual"}</option>`).join("") +
+        `</select></label>`;
       h += `<div id="fit-info" class="fit">${fitText()}</div>`;
       h += `<button id="apply-lines" ${S.lines.length < 2 ? "disabled" : ""}>Write light</button> ` +
-        `<button id="clear-lines">Clear lines</button>`;
+        `<button id="clear-lines">Clear lines</button><br><button id="find-shadows" ` +
+        `title="qcusd shadows --set: a candidate real-shadow mask and ratio image for this light">Find real shadows</button>`;
     } else {
       h += `<div class="hint">click the ball's centre, then a point of its outline</div>`;
     }
@@ -167,6 +171,8 @@ function renderToolOptions() {
   on("#proxy-select", "change", (e) => { S.proxy = e.target.value; });
   on("#light-name", "change", (e) => { S.light = e.target.value; });
   on("#apply-lines", "click", applyLines);
+  on("#hypothesis", "change", (e) => { S.hypothesis = e.target.value; liveFit(); });
+  on("#find-shadows", "click", () => run("shadows", { light: S.light }).catch(() => {}));
   on("#clear-lines", "click", () => { S.lines = []; S.fit = null; renderToolOptions(); drawMarks(); });
   on("#apply-polygon", "click", applyPolygon);
   on("#apply-camera", "click", applyCamera);
@@ -185,12 +191,18 @@ function fitText() {
   const f = S.fit;
   if (!f) return S.lines.length < 2 ? "draw at least 2 lines" : "…";
   if (f.error) return `<span class="err">${f.error}</span>`;
-  const r = f.fit;
-  let t = `hypothesis: ${r.hypothesis}<br>parallel residual ${r.residual_parallel_px.toFixed(2)} px`;
+  const r = f.fit || {};
+  const o = f.orientation || {};
+  const ang = (k) => o[k] ? ` — elevation ${o[k].elevation_deg.toFixed(1)}°, azimuth ${o[k].azimuth_deg.toFixed(1)}°` : "";
+  let t = `hypothesis: <b>${f.hypothesis || r.hypothesis}</b>`;
+  if (r.residual_parallel_px !== undefined) t += `<br>parallel residual ${r.residual_parallel_px.toFixed(2)} px${ang("parallel")}`;
   if (r.residual_converging_px !== null && r.residual_converging_px !== undefined)
-    t += `<br>converging residual ${r.residual_converging_px.toFixed(2)} px`;
+    t += `<br>converging residual ${r.residual_converging_px.toFixed(2)} px${ang("converging")}`;
+  if (o["3d"]) t += `<br>3-D (depth)${ang("3d")}`;
   t += `<br>direction (world) ${f.direction_world.map((v) => v.toFixed(3)).join(", ")}`;
-  if (f.elevation_deg !== null) t += `<br>elevation over the ground ${f.elevation_deg.toFixed(1)}°`;
+  if (f.elevation_deg !== null && f.elevation_deg !== undefined) t += `<br>elevation over the ground ${f.elevation_deg.toFixed(1)}°`;
+  if (f.ambiguous) t += `<br><span class="err">${f.ambiguous}</span>`;
+  if (f.why_not_3d) t += `<br><span class="hint">not 3-D: ${f.why_not_3d}</span>`;
   return t;
 }
 
@@ -210,6 +222,7 @@ function renderOverlayList() {
   const items = [];
   for (const p of st.proxies) if (p.has_mask) items.push(["proxy", p.path, `proxy mask ${p.path}`]);
   for (const l of st.lights) if (l.has_shadow_mask) items.push(["shadow", l.path, `shadow mask ${l.path}`]);
+  for (const l of st.lights) if (l.has_ratio) items.push(["ratio", l.path, `ratio image ${l.path} (qcusd shadows)`]);
   items.push(["preview", "changed", "changed region (preview)"]);
   items.push(["preview", "ratio", "ratio composite/plate (preview)"]);
   $("#overlay-list").innerHTML = items.map(([k, p, label]) => {
@@ -393,13 +406,13 @@ async function applyPlace() {
 
 async function liveFit() {
   if (S.lines.length < 2) { S.fit = null; return; }
-  try { S.fit = await api("/api/tool/light_fit", { light: S.light, pairs: S.lines }); }
+  try { S.fit = await api("/api/tool/light_fit", { light: S.light, pairs: S.lines, hypothesis: S.hypothesis || null }); }
   catch (e) { S.fit = { error: e.message }; }
   renderToolOptions();
 }
 
 async function applyLines() {
-  await run("light_lines", { light: S.light, pairs: S.lines });
+  await run("light_lines", { light: S.light, pairs: S.lines, hypothesis: S.hypothesis || null });
   S.lines = []; S.fit = null; renderToolOptions(); drawMarks();
 }
 
