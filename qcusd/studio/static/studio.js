@@ -107,7 +107,8 @@ function renderToolOptions() {
       `</select>`;
     const m = model();
     if (m) {
-      h += `<div class="hint">lights L0…L${m.n - 1}: ${m.lights.join(", ")}; kernel ${m.kernel}×${m.kernel}</div>`;
+      h += `<div class="hint">light${m.n > 1 ? `s L0…L${m.n - 1}` : " L0"}: ${m.lights.join(", ")}; ` +
+        `kernel ${m.kernel}×${m.kernel}</div>`;
       if (S.tool === "sample") {
         h += `<div class="combos">` + m.combinations.map((c) => {
           const cls = ["combo", c.color === null && !c.pending ? "missing" : "", c.pending ? "pending" : "",
@@ -270,6 +271,10 @@ function drawMarks() {
       if (!p) continue;
       svg.appendChild(el("rect", { class: "kernel", x: p[0] - (k - 1) / 2, y: p[1] - (k - 1) / 2, width: k, height: k }));
       svg.appendChild(el("text", { x: p[0] + k, y: p[1] - k }, c.label + (c.pending ? "*" : "")));
+    }
+    if (S.hover) {  // the kernel's footprint under the cursor: what a click would average
+      svg.appendChild(el("rect", { class: "kernel hover", x: S.hover[0] - (k - 1) / 2, y: S.hover[1] - (k - 1) / 2,
+        width: k, height: k }));
     }
     const a = m.pending_ambient || m.ambient_pixel;
     if (a) {
@@ -536,6 +541,12 @@ function wire() {
       drag = { x: e.clientX, y: e.clientY, vx: S.view.x, vy: S.view.y, moved: false };
       e.preventDefault();
     }
+  });
+  vp.addEventListener("mousemove", (e) => {
+    if (S.tool !== "sample" && S.tool !== "ambient") { if (S.hover) { S.hover = null; drawMarks(); } return; }
+    const [x, y] = clientToPlate(e.clientX, e.clientY);
+    S.hover = [Math.floor(x), Math.floor(y)];
+    drawMarks();
   });
   window.addEventListener("mousemove", (e) => {
     if (tdrag) {
