@@ -350,3 +350,20 @@ def test_find_real_shadows_and_its_ratio_overlay(client, shot):
     png = client.get("/img/overlay/ratio", params={"prim": "/World/Lights/Key"}, headers=H)
     assert png.status_code == 200 and png.content[:4] == b"\x89PNG"
     assert client.get("/img/overlay/ratio", params={"prim": "/etc/passwd"}, headers=H).status_code == 400
+
+
+def test_chrome_ball_is_its_command_line(client, shot, tmp_path, monkeypatch):
+    """The chrome-ball tool (centre and rim clicked on the plate) and its printed command line,
+    run from a copy's folder (the lines name paths relative to the shot's), write the same file."""
+    twin = tmp_path / "twin"
+    shutil.copytree(shot.parent, twin / "cleargrasp_table")
+    os.symlink(shot.parent.parent / "_assets", twin / "_assets")
+    done = client.post("/api/tool/chrome_ball", headers=H,
+                       json={"light": "Ball", "centre": [700.123, 300.456], "rim": [730.5, 310.25]})
+    assert done.status_code == 200, done.text
+    command = done.json()["command"]
+    assert command == ("qcusd lights shot.usda --light Ball --chrome-ball "
+                       "../_assets/cleargrasp/000000153-opaque-rgb-img.jpg --ball-circle 700.12,300.46,31.92")
+    monkeypatch.chdir(twin / "cleargrasp_table")
+    assert main(shlex.split(command)[1:]) == 0
+    assert (twin / "cleargrasp_table" / "shot.usda").read_bytes() == shot.read_bytes()

@@ -190,7 +190,7 @@ def _pairs(params) -> list:
 
 def _pair_text(p) -> str:
     (x0, y0), (x1, y1) = p
-    return f"{x0:g},{y0:g}:{x1:g},{y1:g}"
+    return f"{x0:.10g},{y0:.10g}:{x1:.10g},{y1:.10g}"
 
 
 def _hypothesis(params) -> str | None:
@@ -249,7 +249,9 @@ def chrome_ball(session: Session, params: dict) -> dict:
     light = _name(params.get("light", "Key"), "light")
     cx, cy = _xy(params.get("centre"), "centre")
     rx, ry = _xy(params.get("rim"), "rim")
-    r = math.hypot(rx - cx, ry - cy)
+    # the circle as the printed command line gives it (0.01 px), so both make the same light
+    cx, cy = round(cx, 2), round(cy, 2)
+    r = round(math.hypot(rx - cx, ry - cy), 2)
     if not r > 1:
         raise StudioError("rim: expected a point on the ball's outline, away from its centre")
     plate = read_shot(session.shot_path).plate
@@ -258,7 +260,7 @@ def chrome_ball(session: Session, params: dict) -> dict:
     circle = (cx, cy, r)
     plate_arg = os.path.relpath(plate.path, session.folder)
     argv = ["lights", "SHOT", "--light", light, "--chrome-ball", plate_arg, "--ball-circle",
-            f"{cx:g},{cy:g},{r:.2f}"]
+            f"{cx:.10g},{cy:.10g},{r:.10g}"]
     return session.run("chrome ball", argv, lambda: reconstruct.run_lights(
         session.shot_path, light=light, chrome_ball=plate.path, ball_circle=circle))
 
@@ -291,7 +293,7 @@ def polygon_mask(session: Session, params: dict) -> dict:
         return {"proxy": proxy, "points": [list(p) for p in poly]}
 
     # no qcusd subcommand writes a polygon (it is one attribute): the page says so and shows it
-    text = "[" + ", ".join(f"({x:g}, {y:g})" for x, y in poly) + "]"
+    text = "[" + ", ".join(f"({x:.10g}, {y:.10g})" for x, y in poly) + "]"
     line = f"# no qcusd command: in {os.path.basename(session.shot_path)}, <{proxy}> float2[] qc:proxy:maskPolygon = {text}"
     return session.run("polygon mask", line, edit)
 
@@ -349,8 +351,8 @@ def camera(session: Session, params: dict) -> dict:
     cx, cy = _num(params, "cx"), _num(params, "cy")
     if cx is None or cy is None:
         raise StudioError("cx, cy: expected the principal point in pixels")
-    argv = ["camera", "SHOT", "--fx", f"{fx:g}"] + (["--fy", f"{fy:g}"] if fy is not None else []) + \
-        _opt("--cx", f"{cx:g}") + _opt("--cy", f"{cy:g}")
+    argv = ["camera", "SHOT", "--fx", f"{fx:.10g}"] + (["--fy", f"{fy:.10g}"] if fy is not None else []) + \
+        _opt("--cx", f"{cx:.10g}") + _opt("--cy", f"{cy:.10g}")
     return session.run("camera", argv, lambda: run_command(session, argv))
 
 
@@ -375,7 +377,7 @@ def plane(session: Session, params: dict) -> dict:
         xy3 = [_xy(p, "points") for p in pts]
         if any(x < 0 or y < 0 for x, y in xy3):
             raise StudioError("points: expected pixels on the plate (x, y >= 0)")
-        argv += ["--points", *[f"{x:g},{y:g}" for x, y in xy3]]
+        argv += ["--points", *[f"{x:.10g},{y:.10g}" for x, y in xy3]]
     if params.get("shadow_model"):
         argv += ["--shadow-model", _name(params["shadow_model"], "shadow_model")]
     return session.run("ground plane", argv, lambda: run_command(session, argv))
@@ -386,13 +388,13 @@ def place(session: Session, params: dict) -> dict:
     pixel; scroll: a new yaw)."""
     obj = _name(params.get("object"), "object")
     x, y = _xy(params.get("xy"), "xy")
-    argv = ["place", "SHOT", obj, *_opt("--at", f"{x:g},{y:g}")]
+    argv = ["place", "SHOT", obj, *_opt("--at", f"{x:.10g},{y:.10g}")]
     yaw = _num(params, "yaw", default=0.0)
     if yaw:
-        argv += _opt("--yaw", f"{yaw:g}")
+        argv += _opt("--yaw", f"{yaw:.10g}")
     scale = _num(params, "scale", positive=True)
     if scale is not None:
-        argv += ["--scale", f"{scale:g}"]
+        argv += ["--scale", f"{scale:.10g}"]
     if params.get("on"):
         argv += ["--on", _name(params["on"], "on")]
     anchor = params.get("anchor", "bottom")
