@@ -3,13 +3,15 @@
 #   bash install.sh          the tool
 #   bash install.sh --test   the tool and its test extra (pytest, hypothesis, jinja2, playwright)
 #                            and Debian's chromium for the studio's browser tests
+#   (both with usd-core, the "usd" extra: see the README's "Using qcusd from a DCC" for hosts)
 # System packages (apt): a libLLVM >= 17 for Dr.Jit's LLVM backend (Debian 12's default LLVM
 # 15 aborts the process, see qcusd/llvm.py) and python3-venv when the interpreter lacks venv.
 set -euo pipefail
 cd "$(dirname "$0")"
 
-extra=""
-[ "${1:-}" = "--test" ] && extra="[test]"
+# usd-core (pxr) is the "usd" extra: a host with its own pxr installs qcusd without it
+extra="[usd]"
+[ "${1:-}" = "--test" ] && extra="[usd,test]"
 PYTHON="${PYTHON:-python3}"
 
 sudo_cmd=""
@@ -36,7 +38,7 @@ fi
 
 # The studio's browser tests drive Debian's Chromium with Playwright (its own browser download
 # is not reachable here); only the test setup needs it.
-if [ -n "$extra" ] && ! command -v chromium >/dev/null 2>&1; then
+if [ "${1:-}" = "--test" ] && ! command -v chromium >/dev/null 2>&1; then
   echo "install.sh: installing chromium (browser tests of qcusd studio)"
   apt_install chromium
 fi

@@ -58,9 +58,6 @@ RENDER_SETTINGS = ("spp",)
 #: the options :func:`render_batch` takes: the fields of :class:`qcusd.batch.BatchOptions`
 BATCH_OPTIONS = tuple(f.name for f in fields(BatchOptions) if f.name != "out_dir")
 
-ShotSource = "str | os.PathLike | Usd.Stage | Shot"
-
-
 @dataclass(frozen=True)
 class FrameOutput:
     """One rendered frame: every AOV and the composite, named as the EXR names them.
@@ -94,8 +91,10 @@ def open_shot(stage_or_path: "str | os.PathLike | Usd.Stage", *, base_dir: "str 
     """The shot, validated as ``qcusd check`` validates it; the first problem raises
     :class:`~qcusd.exceptions.ShotError` (or a subclass) with the console tool's message.
 
-    ``stage_or_path``: a shot file (opened safely, as the console tool opens it), or a
-    ``Usd.Stage`` read as it is now, unsaved edits included. Relative asset paths of a saved
+    ``stage_or_path``: a shot file (opened safely, as the console tool opens it, through USD's
+    layer registry: a layer this process already has open — edited in the host, say — is read
+    as it is, as ``Usd.Stage.Open`` would), or a ``Usd.Stage`` read as it is now, unsaved edits
+    included. Relative asset paths of a saved
     stage resolve against its layers, as USD resolves them. Those of an in-memory stage
     (anonymous root layer) resolve against ``base_dir`` when given — qcusd then reads a
     flattened copy anchored there — and otherwise against the current working directory, as USD
@@ -153,6 +152,8 @@ def _settings(settings: dict) -> dict:
 
 
 def _time_of(shot: Shot, time) -> float:
+    if isinstance(time, Usd.TimeCode):  # a host's current time (usdview's usdviewApi.frame)
+        time = None if time.IsDefault() else time.GetValue()
     if time is None:
         return float(shot.frames[0]) if len(shot.frames) else 1.0
     try:
@@ -169,13 +170,14 @@ def _time_of(shot: Shot, time) -> float:
     return t
 
 
-def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: float | None = None, *,
-                 base_dir: "str | os.PathLike | None" = None, **settings) -> FrameOutput:
+def render_frame(stage: "str | os.PathLike | Usd.Stage | Shot", time: "float | Usd.TimeCode | None" = None, *,
+                 base_dir: "str | os.PathLike | None" = None, **settings: int) -> FrameOutput:
     """Render one frame: every AOV and the composite, in memory (nothing is written).
 
     ``stage``: a ``Usd.Stage`` (saved or in-memory; read now, :func:`open_shot` with
     ``base_dir``), a shot file, or a Shot from :func:`open_shot` (whose static work is kept for
-    the next frame). ``time``: the frame's time code (default: the shot's first frame).
+    the next frame). ``time``: the frame's time code, a number or a ``Usd.TimeCode`` (default,
+    or ``Usd.TimeCode.Default()``: the shot's first frame).
     ``settings``: the render options of ``qcusd render``, checked by the same code —
     ``spp`` (object samples per pixel, 1…, overriding ``qc:render:spp``)."""
     settings = _settings(settings)
