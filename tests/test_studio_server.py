@@ -310,8 +310,14 @@ def test_the_ambient_pixel_alone_keeps_the_sampled_colours(client, shot):
      "qcusd proxy plane shot.usda --name Three --points 600,600 900,650 400,700"),
     ("place", {"object": "/World/CG/Teapot", "xy": [545, 250], "yaw": -100, "scale": 0.5, "anchor": "origin"},
      "qcusd place shot.usda /World/CG/Teapot --at 545,250 --yaw=-100 --scale 0.5 --anchor origin"),
+    ("place", {"object": "/World/CG/Pot2", "xy": [900, 600], "scale": 0.3,
+               "reference": "../_assets/usdwg/Teapot/Teapot.usd"},
+     "qcusd place shot.usda /World/CG/Pot2 --at 900,600 --scale 0.3 --reference ../_assets/usdwg/Teapot/Teapot.usd"),
+    ("light_lines", {"light": "Key", "pairs": PAIRS, "hypothesis": "converging", "add_to": "/World/ShadowModels/Sheet"},
+     "qcusd lights shot.usda --light Key --pairs 866,260:928,292 770,382.5:830,410 751.7,378:813,400 "
+     "742,362:809,382.5 --hypothesis converging --add-to /World/ShadowModels/Sheet"),
 ])
-def test_authoring_tools_are_their_command_lines(client, shot, tmp_path, tool, params, expect):
+def test_authoring_tools_are_their_command_lines(client, shot, tmp_path, monkeypatch, tool, params, expect):
     """Camera, ground plane and placement: the page's edit and the printed command line, run on a
     copy, give byte-identical shot files."""
     twin = tmp_path / "twin"
@@ -322,6 +328,7 @@ def test_authoring_tools_are_their_command_lines(client, shot, tmp_path, tool, p
     assert done.json()["command"] == expect
     argv = shlex.split(expect)[1:]
     argv[argv.index("shot.usda")] = str(twin / "cleargrasp_table" / "shot.usda")
+    monkeypatch.chdir(twin / "cleargrasp_table")  # the lines name paths relative to the shot's folder
     assert main(argv) == 0
     assert (twin / "cleargrasp_table" / "shot.usda").read_bytes() == shot.read_bytes()
 

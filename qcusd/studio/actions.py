@@ -233,10 +233,13 @@ def light_lines(session: Session, params: dict) -> dict:
     light = _name(params.get("light", "Key"), "light")
     pairs = _pairs(params)
     hyp = _hypothesis(params)
+    add_to = params.get("add_to") or None
+    if add_to is not None:
+        add_to = _name(add_to, "add_to")
     argv = ["lights", "SHOT", "--light", light, "--pairs", *[_pair_text(p) for p in pairs]] + \
-        (["--hypothesis", hyp] if hyp else [])
+        (["--hypothesis", hyp] if hyp else []) + (["--add-to", add_to] if add_to else [])
     done = session.run("light from lines", argv, lambda: reconstruct.run_lights(
-        session.shot_path, light=light, pairs=pairs, hypothesis=hyp, pairs_given=True))
+        session.shot_path, light=light, pairs=pairs, hypothesis=hyp, pairs_given=True, add_to=add_to))
     done["result"]["elevation_deg"] = _elevation(done["result"])
     return done
 
@@ -397,6 +400,8 @@ def place(session: Session, params: dict) -> dict:
         argv += ["--scale", f"{scale:.10g}"]
     if params.get("on"):
         argv += ["--on", _name(params["on"], "on")]
+    if params.get("reference"):  # a new object: OBJECT referencing this USD asset
+        argv += ["--reference", _name(params["reference"], "reference")]
     anchor = params.get("anchor", "bottom")
     if anchor not in ("bottom", "origin"):
         raise StudioError(f"anchor {anchor!r}: expected bottom (the bounding box's bottom centre) or origin")

@@ -130,6 +130,9 @@ function renderToolOptions() {
       h += `<label>hypothesis <select id="hypothesis">` + ["", "parallel", "converging"].map((k) =>
         `<option value="${k}" ${k === S.hypothesis ? "selected" : ""}>${k || "by residual"}</option>`).join("") +
         `</select></label>`;
+      h += `<br><label>add to shadow model <select id="add-to"><option value="">(none)</option>` +
+        st.shadow_models.map((m) => `<option ${m.path === S.addTo ? "selected" : ""}>${m.path}</option>`).join("") +
+        `</select></label>`;
       h += `<div id="fit-info" class="fit">${fitText()}</div>`;
       h += `<button id="apply-lines" ${S.lines.length < 2 ? "disabled" : ""}>Write light</button> ` +
         `<button id="clear-lines">Clear lines</button><br><button id="find-shadows" ` +
@@ -152,7 +155,10 @@ function renderToolOptions() {
   } else if (S.tool === "place") {
     h += `<h3>Place</h3><select id="object-select">` +
       st.objects.map((o) => `<option ${o.path === S.object ? "selected" : ""}>${o.path}</option>`).join("") +
-      `</select><br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
+      `</select><br><label>or a new one <input id="place-name" type="text" size="12" placeholder="/World/CG/Name" ` +
+      `value="${S.newObject || ""}"></label> <label>from <input id="place-ref" type="text" size="14" ` +
+      `placeholder="asset.usd" value="${S.reference || ""}"></label>` +
+      `<br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
       ` <label>stands on its <select id="place-anchor">` +
       ["bottom", "origin"].map((a) => `<option ${a === S.anchor ? "selected" : ""}>${a}</option>`).join("") +
       `</select></label><br><label>yaw <input id="place-yaw" type="text" size="5" value="${S.yaw}">°</label><div class="hint">click a surface to stand the object there; drag to move; scroll to rotate (15° a step)</div>` +
@@ -172,6 +178,7 @@ function renderToolOptions() {
   on("#proxy-select", "change", (e) => { S.proxy = e.target.value; });
   on("#light-name", "change", (e) => { S.light = e.target.value; });
   on("#apply-lines", "click", applyLines);
+  on("#add-to", "change", (e) => { S.addTo = e.target.value; });
   on("#hypothesis", "change", (e) => { S.hypothesis = e.target.value; liveFit(); });
   on("#find-shadows", "click", () => run("shadows", { light: S.light }).catch(() => {}));
   on("#clear-lines", "click", () => { S.lines = []; S.fit = null; renderToolOptions(); drawMarks(); });
@@ -180,6 +187,8 @@ function renderToolOptions() {
   on("#plane-name", "change", (e) => { S.planeName = e.target.value; });
   on("#object-select", "change", (e) => { S.object = e.target.value; });
   on("#place-scale", "change", (e) => { S.scale = e.target.value ? +e.target.value : null; });
+  on("#place-name", "change", (e) => { S.newObject = e.target.value.trim(); });
+  on("#place-ref", "change", (e) => { S.reference = e.target.value.trim(); });
   on("#place-anchor", "change", (e) => { S.anchor = e.target.value; });
   on("#place-yaw", "change", (e) => { S.yaw = +e.target.value || 0; if (S.placeAt) applyPlace().catch(() => {}); });
   on("#clear-polygon", "click", () => { S.polygon = []; renderToolOptions(); drawMarks(); });
@@ -366,7 +375,10 @@ async function click(x, y, ev) {
   } else if (S.tool === "place") {
     h += `<h3>Place</h3><select id="object-select">` +
       st.objects.map((o) => `<option ${o.path === S.object ? "selected" : ""}>${o.path}</option>`).join("") +
-      `</select><br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
+      `</select><br><label>or a new one <input id="place-name" type="text" size="12" placeholder="/World/CG/Name" ` +
+      `value="${S.newObject || ""}"></label> <label>from <input id="place-ref" type="text" size="14" ` +
+      `placeholder="asset.usd" value="${S.reference || ""}"></label>` +
+      `<br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
       ` <label>stands on its <select id="place-anchor">` +
       ["bottom", "origin"].map((a) => `<option ${a === S.anchor ? "selected" : ""}>${a}</option>`).join("") +
       `</select></label><br><label>yaw <input id="place-yaw" type="text" size="5" value="${S.yaw}">°</label><div class="hint">click a surface to stand the object there; drag to move; scroll to rotate (15° a step)</div>` +
@@ -398,12 +410,14 @@ async function applyPlane(params) {
 
 async function applyPlace() {
   if (!S.placeAt || !S.object) return;
-  const params = { object: S.object, xy: S.placeAt.map((v) => Math.round(v * 10) / 10), yaw: S.yaw, scale: S.scale,
-    anchor: S.anchor };
+  const fresh = S.newObject && S.reference;  // a new object, referencing an asset (qcusd place --reference)
+  const params = { object: fresh ? S.newObject : S.object, xy: S.placeAt.map((v) => Math.round(v * 10) / 10),
+    yaw: S.yaw, scale: S.scale, anchor: S.anchor, reference: fresh ? S.reference : null };
   const key = JSON.stringify(params);
   if (key === S.lastPlace) return;  // the same placement again (a second change event): no new edit
   S.lastPlace = key;
   const d = await run("place", params);
+  if (fresh) { S.object = S.newObject; S.newObject = ""; S.reference = ""; }
   const r = d.result;
   S.placeInfo = `on ${r.on}<br>point ${r.point.map((v) => v.toFixed(3)).join(", ")}<br>scale ${r.scale.toPrecision(4)}`;
   renderToolOptions(); drawMarks();
@@ -417,7 +431,7 @@ async function liveFit() {
 }
 
 async function applyLines() {
-  await run("light_lines", { light: S.light, pairs: S.lines, hypothesis: S.hypothesis || null });
+  await run("light_lines", { light: S.light, pairs: S.lines, hypothesis: S.hypothesis || null, add_to: S.addTo || null });
   S.lines = []; S.fit = null; renderToolOptions(); drawMarks();
 }
 
