@@ -18,7 +18,6 @@ import numpy as np
 from .. import schema as qc
 from ..exceptions import RenderError, ShotError
 from ..frames import FrameRange, frame_label
-from ..imageio import read_image
 from ..limits import MAX_PRIMS
 from ..problems import Problems
 from ..values import (Camera, CGMesh, LightSpec, MaterialSpec, ProxySpec, RenderProduct, RenderSettings,
@@ -31,7 +30,7 @@ from .layers import open_stage
 from .memory import name_of_file, stage_label, stage_name
 from .lights import LightViews, read_lights
 from .metadata import check_stage_metadata, read_frames, time_code_range
-from .objects import CGObject, read_meshes, read_objects
+from .objects import CGObject, MeshMaterials, read_meshes, read_objects
 from .plate import Plate, read_plate_prim
 from .proxies import read_proxies
 from .settings import product_problems, read_product, read_settings
@@ -60,7 +59,7 @@ class Shot(LightViews):
     frames: FrameRange
     problems: Problems
     stage: Usd.Stage | None = field(default=None, repr=False)
-    material_of_mesh: dict[str, int] = field(default_factory=dict)
+    material_of_mesh: dict[str, MeshMaterials] = field(default_factory=dict)
     #: prims of the camera, proxies and lights whose transform or attributes are time-sampled
     animated: list[str] = field(default_factory=list)
     #: the time code the camera, proxies, lights, shadow models and materials were read at
@@ -112,7 +111,7 @@ class Shot(LightViews):
         for m in meshes:
             if not np.all(np.isfinite(m.points)):
                 raise RenderError(f"<{m.path}>.points: NaN/inf at time {time:g} (expected finite positions)")
-        caustic_free = read_image(shot.plate.caustic_free_path, channels=3) if shot.plate.caustic_free_path else None
+        caustic_free = shot.plate.caustic_free_pixels()
         return Frame(float(time), shot.plate, pixels, shot.camera, shot.proxies, shot.lights, shot.shadow_models,
                      shot.materials, meshes, shot.settings, shot.animated, caustic_free)
 
