@@ -59,7 +59,3 @@ class StudioError(QcusdError):
     """Bad input to ``qcusd studio`` or to one of its tools (a request that names a file outside
     the shot's folder, unknown tool parameters): the message names what was expected."""
 
-
-class AuthoringError(QcusdError):
-    """An authoring command (``qcusd camera``, ``proxy plane``, ``place``) was given input it
-    cannot use: a calibration file, pixel, region or prim (the message names which)."""

@@ -45,7 +45,9 @@ def _frame(n_lights=2, depth=None):
              objlight_a=r(H, W), fresnel=r(H, W), thickness=r(H, W))
     gb = types.SimpleNamespace(receives=np.zeros((H, W), np.int32), thickness=r(H, W), position=r(H, W, 3),
                                normal=r(H, W, 3))
-    return FrameResult(7.0, r(H, W, 3), a, r(H, W, 4), r(H, W, 4), {}, False), gb
+    comp = r(H, W, 4)
+    comp[..., 3] = 1.0  # the composite is opaque: the plate is under everything
+    return FrameResult(7.0, r(H, W, 3), a, comp, r(H, W, 4), {}, False), gb
 
 
 def _perspective_camera(width=W, height=H):
