@@ -378,7 +378,7 @@ def test_recreate_cleargrasp_table_by_clicking(tmp_path):
     got_path.write_bytes(bytes(comp_png))
     got = (read_image(str(got_path), channels=3) * 255 + 0.5).astype(np.uint8)
     spp, ns, na = PREVIEW[0]
-    want = encode_8bit(render_frame(preview_stage(str(scripted), ns, na), spp=spp).composite[..., :3])
+    want = encode_8bit(render_frame(preview_stage(str(scripted), ns, na), spp=spp).result.comp[..., :3])  # plate colour
     plate = encode_8bit(made.plate.pixels(1.0))
     score = psnr(got, want)
     changed_px = np.abs(want.astype(int) - plate.astype(int)).max(-1) > 3

@@ -56,5 +56,6 @@ def test_a_new_edit_ends_the_stale_render_and_the_server_answers_meanwhile(tmp_p
     path = tmp_path / "comp.png"
     path.write_bytes(preview.image("comp"))
     got = (read_image(str(path), channels=3) * 255 + 0.5).astype(np.uint8)
-    want = encode_8bit(render_frame(preview_stage(shot, None, None), spp=2).composite[..., :3])
+    # in the plate's own colour, as the preview PNG (FrameOutput.composite is the EXR's scene-linear one)
+    want = encode_8bit(render_frame(preview_stage(shot, None, None), spp=2).result.comp[..., :3])
     assert np.array_equal(got, want)

@@ -29,14 +29,13 @@ def _aov_images(frame) -> dict[str, np.ndarray]:
     from .images import rgb8
 
     layers = frame.layers
-    out = {"comp": rgb8(frame.composite[..., :3])}
-    for name in layers:
-        if name.startswith("shadow.L"):
-            out[name] = rgb8(layers[name])
-    if "ao.A" in layers:
-        out["ao.A"] = rgb8(layers["ao.A"])
-    if "obj.R" in layers:
-        out["obj"] = rgb8(np.stack([layers["obj.R"], layers["obj.G"], layers["obj.B"]], -1))
+    result = frame.result  # in the plate's own colour, as the preview PNG (the EXR's layers are linear)
+    out = {"comp": rgb8(result.comp[..., :3])}
+    for i in range(result.aovs.shadow.shape[0]):  # by index, as the page names lights' passes
+        out[f"shadow.L{i}"] = rgb8(result.aovs.shadow[i])
+    out["ao.A"] = rgb8(result.aovs.ao)
+    if result.obj is not None:
+        out["obj"] = rgb8(result.obj[..., :3])
     for layer in ("bounce", "bleed"):
         if f"{layer}.R" in layers:
             out[layer] = rgb8(np.stack([layers[f"{layer}.{c}"] for c in "RGB"], -1))
