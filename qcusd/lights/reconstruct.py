@@ -4,18 +4,35 @@ from __future__ import annotations
 
 import numpy as np
 
-from qcusd.exceptions import QcusdError
+from qcusd import schema as qc
+from qcusd.authoring.surfaces import shot_surfaces, surface_at
+from qcusd.colour import LINEAR_REC709, convert, plate_spaces
+from qcusd.exceptions import AuthoringError, QcusdError
+from qcusd.imageio import read_image
+from qcusd.shot import read_shot
+from qcusd.usdgeom import matrix
 
+from .authoring import (
+    add_light_to_model,
+    author_distant_light,
+    author_ground_normal,
+    light_prim,
+    open_stage,
+    save_and_resample,
+    save_stage,
+    set_light_angle,
+)
 from .chrome_ball import Pinhole, light_from_chrome_ball
 from .correspondences import CLICK_NOISE_PX, angle_between, fit_directional_light
 from .hemisphere import ground_normal_from_points, plane_normal
 from .orientation import elevation_azimuth
 from .pairs3d import PROBE_RADIUS, light_from_3d_pairs, probe_point
+from .penumbra import angular_diameter, edge_profile
+
+from pxr import Usd, UsdGeom, UsdLux  # noqa: E402  (after qcusd registers schemas)
 
 
 def _read(path):
-    from qcusd.shot import read_shot
-
     shot = read_shot(path)
     if shot.camera is None:
         raise QcusdError(f"{path}: no readable QcPlate (expected one with qc:file, for the plate camera)")
@@ -31,11 +48,6 @@ AMBIGUOUS_DEG = 10.0
 def _pairs_3d(shot, pairs):
     """The pairs' world points on the shot's proxies (qcusd.lights.pairs3d.probe_point), or the
     first pixel that is on none, as (None, message)."""
-    from qcusd.authoring.surfaces import shot_surfaces
-
-    from qcusd.authoring.surfaces import surface_at
-    from qcusd.exceptions import AuthoringError
-
     if not shot.proxies:
         return None, "the shot has no proxies"
     surfaces = shot_surfaces(shot)
@@ -76,10 +88,6 @@ def _pairs_3d(shot, pairs):
 def _ground(stage, shot, ground):
     """The ground normal for elevations: --ground's plane, else the DomeLight's
     qc:light:groundNormal when authored, else the stage's up axis."""
-    from pxr import UsdGeom, UsdLux
-
-    from qcusd import schema as qc
-
     if ground is not None:
         n, how = _ground_normal(stage, ground, shot.camera)
         return n, f"{how} of <{ground}>"
@@ -106,11 +114,6 @@ def _orientations(directions: dict, normal, camera) -> dict:
 def _penumbra(shot, segment, direction, pts3d, pairs, blur_px):
     """The light's angular diameter from the marked edge (qcusd.lights.penumbra), its distance
     the 3-D occluder-to-shadow length of the pair whose shadow is nearest the segment."""
-    from qcusd.authoring.surfaces import shot_surfaces
-    from qcusd.colour import LINEAR_REC709, convert, plate_spaces
-
-    from .penumbra import angular_diameter, edge_profile
-
     if pts3d is None:
         raise QcusdError("--penumbra: needs every pair on the shot's proxies (their 3-D occluder-to-shadow distance)")
     # Rec.709 luminance of linear light: the plate from its own colour space to linear Rec.709
@@ -134,10 +137,6 @@ def _penumbra(shot, segment, direction, pts3d, pairs, blur_px):
 
 
 def _ground_normal(stage, prim_path: str, camera) -> tuple[np.ndarray, str]:
-    from pxr import Usd, UsdGeom
-
-    from qcusd.usdgeom import matrix
-
     prim = stage.GetPrimAtPath(prim_path) if prim_path.startswith("/") else None
     if not prim:
         raise QcusdError(f"--ground {prim_path}: no such prim (expected an absolute path to a plane or mesh proxy)")
@@ -167,20 +166,6 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
                ball_circle=None, crop_origin=None, ground=None, dome=None, dry_run=False, pairs_given=False,
                penumbra=None, blur_px=0.0, add_to=None, shadow_mask=None) -> dict:
     """Fit, author and save; returns the report (directions in camera and world space)."""
-    from qcusd import schema as qc
-    from qcusd.imageio import read_image
-
-    from .authoring import (
-        add_light_to_model,
-        author_distant_light,
-        author_ground_normal,
-        light_prim,
-        open_stage,
-        save_and_resample,
-        save_stage,
-        set_light_angle,
-    )
-
     if pairs_given and chrome_ball:
         raise QcusdError("--pairs and --chrome-ball: expected one way to find the light, not both")
     wants_light = pairs_given or chrome_ball is not None
