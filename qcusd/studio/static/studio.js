@@ -360,29 +360,6 @@ async function click(x, y, ev) {
       S.ball.push([x, y]); drawMarks();
       await run("chrome_ball", { light: S.light, centre: S.ball[0], rim: S.ball[1] });
     }
-  } else if (S.tool === "camera") {
-    const v = (k, d) => `<label>${k} <input id="cam-${k}" type="text" size="8" value="${d}"></label> `;
-    const c = st.camera && st.camera.fx ? st.camera : { fx: "", fy: "", cx: S.W / 2, cy: S.H / 2 };
-    h += `<h3>Plate camera (pixels)</h3>` + v("fx", c.fx) + v("fy", c.fy) + "<br>" + v("cx", c.cx) + v("cy", c.cy) +
-      `<div class="hint">pinhole intrinsics, pixel centres at +0.5 (fy empty: = fx)</div>` +
-      `<button id="apply-camera">Write camera</button>`;
-  } else if (S.tool === "plane") {
-    h += `<h3>Ground plane</h3><label>name <input id="plane-name" type="text" value="${S.planeName}"></label>` +
-      `<br><label>shadow model <select id="plane-model"><option></option>` +
-      st.shadow_models.map((m) => `<option ${m.path === S.model ? "selected" : ""}>${m.path}</option>`).join("") +
-      `</select></label><div class="hint">drag a rectangle of ground (fitted to the depth map, RANSAC), or click 3 points on it</div>` +
-      `<div id="plane-info" class="fit">${planeText()}</div>`;
-  } else if (S.tool === "place") {
-    h += `<h3>Place</h3><select id="object-select">` +
-      st.objects.map((o) => `<option ${o.path === S.object ? "selected" : ""}>${o.path}</option>`).join("") +
-      `</select><br><label>or a new one <input id="place-name" type="text" size="12" placeholder="/World/CG/Name" ` +
-      `value="${S.newObject || ""}"></label> <label>from <input id="place-ref" type="text" size="14" ` +
-      `placeholder="asset.usd" value="${S.reference || ""}"></label>` +
-      `<br><label>scale <input id="place-scale" type="text" size="6" value="${S.scale ?? ""}"></label>` +
-      ` <label>stands on its <select id="place-anchor">` +
-      ["bottom", "origin"].map((a) => `<option ${a === S.anchor ? "selected" : ""}>${a}</option>`).join("") +
-      `</select></label><br><label>yaw <input id="place-yaw" type="text" size="5" value="${S.yaw}">°</label><div class="hint">click a surface to stand the object there; drag to move; scroll to rotate (15° a step)</div>` +
-      `<div id="place-info" class="fit">${S.placeInfo || ""}</div>`;
   } else if (S.tool === "plane") {
     S.planePoints.push([Math.round(x * 10) / 10, Math.round(y * 10) / 10]);
     drawMarks();
