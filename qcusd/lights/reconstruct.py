@@ -45,12 +45,11 @@ MIN_RAY_ELEVATION_DEG = 3.0
 AMBIGUOUS_DEG = 10.0
 
 
-def _pairs_3d(shot, pairs):
+def _pairs_3d(shot, surfaces, pairs):
     """The pairs' world points on the shot's proxies (qcusd.lights.pairs3d.probe_point), or the
     first pixel that is on none, as (None, message)."""
-    if not shot.proxies:
+    if surfaces is None:
         return None, "the shot has no proxies"
-    surfaces = shot_surfaces(shot)
     g = surfaces.gbuffer
 
     def exact(x, y):  # the click's own ray onto the local plane of the proxy there (sub-pixel)
@@ -111,7 +110,7 @@ def _orientations(directions: dict, normal, camera) -> dict:
     return out
 
 
-def _penumbra(shot, segment, direction, pts3d, pairs, blur_px):
+def _penumbra(shot, surfaces, segment, direction, pts3d, pairs, blur_px):
     """The light's angular diameter from the marked edge (qcusd.lights.penumbra), its distance
     the 3-D occluder-to-shadow length of the pair whose shadow is nearest the segment."""
     if pts3d is None:
@@ -121,7 +120,7 @@ def _penumbra(shot, segment, direction, pts3d, pairs, blur_px):
                   LINEAR_REC709).astype(np.float64)
     lum = rgb[..., :3] @ np.array([0.2126, 0.7152, 0.0722])  # Rec.709 luminance (linear light)
     prof = edge_profile(lum, *segment)
-    g = shot_surfaces(shot).gbuffer
+    g = surfaces.gbuffer  # the G-buffer the pairs were read from (pts3d implies it)
     p10 = probe_point(g.position, g.depth, *prof.p10)
     p90 = probe_point(g.position, g.depth, *prof.p90)
     if p10 is None or p90 is None:
@@ -206,7 +205,9 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
                 raise QcusdError(f"--focal {f:g}: expected a focal length > 0 (pixels)")
             o = np.array([p[0] for p in pairs])
             s = np.array([p[1] for p in pairs])
-            pts3d, why_not_3d = _pairs_3d(shot, pairs) if hypothesis in (None, "3d") else (None, "not asked")
+            # the proxies' G-buffer, built once for the 3-D pairs and the penumbra
+            surfaces = shot_surfaces(shot) if shot.proxies and hypothesis in (None, "3d") else None
+            pts3d, why_not_3d = _pairs_3d(shot, surfaces, pairs) if hypothesis in (None, "3d") else (None, "not asked")
             if hypothesis == "3d" and pts3d is None:
                 raise QcusdError(f"--hypothesis 3d: {why_not_3d} (expected both points of every pair on a proxy)")
             directions = {}
@@ -247,7 +248,7 @@ def run_lights(shot_path, *, light=None, pairs=(), focal=None, hypothesis=None, 
             report.update(author_distant_light(stage, light, d_world, correspondences=flat,
                                                focal=focal))
             if penumbra is not None:
-                report["penumbra"] = _penumbra(shot, penumbra, d_world, pts3d, pairs, blur_px)
+                report["penumbra"] = _penumbra(shot, surfaces, penumbra, d_world, pts3d, pairs, blur_px)
                 set_light_angle(stage, report["light"], report["penumbra"]["angle_deg"])
         elif chrome_ball is not None:
             img = read_image(chrome_ball, channels=3)
